@@ -1,0 +1,1 @@
+"""Convex centroidal ground-reaction-force MPC solved with OSQP."""

@@ -1,0 +1,1 @@
+"""Gait schedule and local footstep planner over beam traversability maps."""
