@@ -1,0 +1,104 @@
+"""What every df-stack node does the same way: parameters declared from a core's parameter
+dataclass, printed once at start-up, diagnostics reported once per change, and a main() that
+stops cleanly on SIGINT. Imports rclpy; the cores never import this module."""
+
+import dataclasses
+import sys
+
+import numpy as np
+
+
+def declare_dataclass_parameters(node, defaults, prefix: str = ""):
+    """Declare one ROS parameter per field of `defaults` (a dataclass instance), defaults taken from
+    it (the YAML in config/ overrides them), and return a new instance holding the values read."""
+    values = {}
+    for f in dataclasses.fields(defaults):
+        default = getattr(defaults, f.name)
+        if dataclasses.is_dataclass(default):
+            values[f.name] = declare_dataclass_parameters(node, default, prefix + f.name + ".")
+            continue
+        if isinstance(default, np.ndarray):
+            default = default.astype(float).tolist()
+        elif isinstance(default, tuple):
+            default = list(default)
+        param = node.declare_parameter(prefix + f.name, default)
+        value = param.value
+        if isinstance(getattr(defaults, f.name), np.ndarray):
+            value = np.asarray(value, dtype=float)
+        elif isinstance(getattr(defaults, f.name), tuple):
+            value = tuple(value)
+        elif isinstance(getattr(defaults, f.name), float) and isinstance(value, int):
+            value = float(value)
+        values[f.name] = value
+    return dataclasses.replace(defaults, **values)
+
+
+def log_parameters(node):
+    """One line per parameter at start-up, so a log shows what a node ran with."""
+    names = sorted(node._parameters.keys())
+    lines = [f"  {n}: {node.get_parameter(n).value}" for n in names]
+    node.get_logger().info("parameters:\n" + "\n".join(lines))
+
+
+class DiagnosticsReporter:
+    """Publishes diagnostic_msgs/DiagnosticArray on /diagnostics and logs a status only when its
+    level or message changes."""
+
+    def __init__(self, node, name: str):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self._node = node
+        self._name = name
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._last = None
+
+    def report(self, level: int, message: str, values=None, stamp=None):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        key = (level, message)
+        if key != self._last:
+            log = self._node.get_logger()
+            (log.info if level == 0 else log.warning if level == 1 else log.error)(message)
+            self._last = key
+        status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
+                                  hardware_id="go2")
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = stamp if stamp is not None else self._node.get_clock().now().to_msg()
+        self._pub.publish(arr)
+
+
+OK, WARN, ERROR = 0, 1, 2
+
+
+def run_node(node_factory, args=None, executor_threads: int = 0) -> int:
+    """rclpy main loop for one node: build it, spin until SIGINT or shutdown, clean up, return an
+    exit code (0 on SIGINT, 1 when the node failed to start with a clear error)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        if executor_threads:
+            from rclpy.executors import MultiThreadedExecutor
+            ex = MultiThreadedExecutor(num_threads=executor_threads)
+            ex.add_node(node)
+            ex.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as e:  # bad parameters, bad map: say why and stop with a non-zero code
+        print(f"[error] {e}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,100 @@
+"""Helpers for tests and scripts that start node processes: loopback-only DDS environment, a
+process handle that always ends what it started, and bounded waits. ROS-free (plain subprocess)."""
+
+import os
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+
+def loopback_env(domain_id=None, extra=None) -> dict:
+    """os.environ with DDS confined to this machine and the given (or current) domain."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("ROS_DOMAIN_ID", "42")
+    env["PYTHONUNBUFFERED"] = "1"
+    if extra:
+        env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def node_executable(package: str, executable: str) -> Path:
+    """The path `ros2 run <package> <executable>` starts: <prefix>/lib/<package>/<executable>."""
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        path = Path(prefix) / "lib" / package / executable
+        if prefix and path.is_file():
+            return path
+    raise FileNotFoundError(f"{package}/{executable} not found under AMENT_PREFIX_PATH; "
+                            "run scripts/setup.sh and source scripts/env.sh")
+
+
+class ManagedProcess:
+    """A child process in its own session, with output to a log file; `stop()` sends SIGINT,
+    waits, then kills the whole group. Use as a context manager so it ends even when a test fails."""
+
+    def __init__(self, argv, env=None, name=None, log_dir=None):
+        self.argv = [str(a) for a in argv]
+        self.name = name or Path(self.argv[0]).name
+        log_dir = Path(log_dir or tempfile.mkdtemp(prefix="df_proc_"))
+        self.log_path = log_dir / f"{self.name}.log"
+        self._log = open(self.log_path, "w")
+        self.proc = subprocess.Popen(self.argv, env=env or loopback_env(), stdout=self._log,
+                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     start_new_session=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def wait_for_output(self, text: str, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.output():
+                return True
+            if not self.alive():
+                return text in self.output()
+            time.sleep(0.05)
+        return False
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL to the process group; returns the exit code."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        try:  # children that outlived the leader
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        rc = self.proc.wait()
+        self._log.close()
+        return rc
+
+
+def wait_until(predicate, timeout: float, interval: float = 0.02) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return bool(predicate())

@@ -1,0 +1,156 @@
+"""Tunables of the leg controller and of its node. Defaults are mirrored in config/df_driver.yaml
+(key `driver_node`); every value is validated with a ValueError naming the parameter and the range.
+
+Robot numbers (limits, masses, standing pose, link lengths) are not here: they come from the URDF
+and SRDF through Pinocchio. Joint gains given as [hip, thigh, calf] apply to all four legs.
+"""
+
+import math
+from dataclasses import dataclass, field, fields
+
+from df_common.types import MODE_NAMES
+
+MODE_BY_NAME = {name: code for code, name in MODE_NAMES.items()}
+START_MODES = ("passive", "damping", "stand_up", "sit_down")
+STALE_FALLBACKS = ("stand", "damping")
+
+
+def _triple(values):
+    return field(default_factory=lambda: list(values))
+
+
+@dataclass
+class DriverParameters:
+    """Everything LegController needs besides the Go2 model."""
+
+    # --- modes ---------------------------------------------------------------------------------
+    start_mode: str = "stand_up"          # mode entered at the first state
+    auto_walk: bool = True                # after stand-up completes, walk once plan and forces are fresh
+    damping_kd: float = 2.0               # [N m s/rad] the safe stop: kp 0, this kd on every joint
+    stand_kp: list = _triple((60.0, 60.0, 60.0))   # [N m/rad] hip, thigh, calf: standing PD
+    stand_kd: list = _triple((3.0, 3.0, 3.0))      # [N m s/rad]
+    stand_weight_feedforward: bool = True  # add -J^T f for the body weight shared over the feet
+    stand_up_duration: float = 1.5        # [s] ramp from the entry pose to the SRDF standing pose
+    sit_down_duration: float = 1.5        # [s] ramp from the entry pose to the lying pose
+    stand_transition_duration: float = 0.5  # [s] ramp back to the standing pose when walking stops
+    ramp_initial_gain_fraction: float = 0.3  # gains (and weight feed-forward) at the start of stand-up
+    ramp_gain_fraction_of_duration: float = 0.5  # the gain ramp reaches full gains at this fraction
+    lying_thigh: float = 1.1              # [rad] lying pose (hips stay at the standing pose's angle)
+    lying_calf: float = -2.7              # [rad]
+
+    # --- freshness of the upstream inputs (sim time) --------------------------------------------
+    plan_max_age: float = 0.1             # [s] older plans are stale
+    forces_max_age: float = 0.05          # [s] older MPC solutions are stale
+    future_tolerance: float = 0.01        # [s] inputs stamped further in the future are rejected
+    stale_fallback: str = "stand"         # what walking becomes on stale or invalid inputs
+
+    # --- stance legs: tau = -J^T f + h_leg + low-gain PD holding the current configuration ------
+    stance_kp: list = _triple((3.0, 3.0, 3.0))     # [N m/rad]
+    stance_kd: list = _triple((0.5, 0.5, 0.5))     # [N m s/rad]
+    stance_nonlinear_effects: bool = True  # add the legs' gravity and Coriolis torques (design.md)
+
+    # --- swing legs: IK targets, joint PD equivalent to a Cartesian PD, inverse-dynamics feed-forward
+    swing_cartesian_kp: float = 1500.0    # [N/m] joint gains = diag(J^T K J) at the measured pose
+    swing_cartesian_kd: float = 30.0      # [N s/m]
+    swing_joint_kp_max: float = 250.0     # [N m/rad] cap on the derived joint gains
+    swing_joint_kd_max: float = 6.0       # [N m s/rad]
+    swing_inertial_feedforward: bool = True  # add M_leg qdd_des (qdd from the swing curve)
+    early_touchdown_phase: float = 0.5    # contact after this fraction of the swing ends it early
+    late_touchdown_rate: float = 0.3      # [m/s] how fast a late foot keeps reaching down
+    late_touchdown_max_depth: float = 0.06  # [m] below the foothold; then the leg is taken as stance
+    use_foot_contacts: bool = True        # false: stance/swing from the schedule alone
+    velocity_damping: float = 0.01        # [m] damping of the 3x3 velocity solves near singularity
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self):
+        if self.start_mode not in START_MODES:
+            raise ValueError(f"start_mode must be one of {START_MODES}, got {self.start_mode!r}")
+        if self.stale_fallback not in STALE_FALLBACKS:
+            raise ValueError(f"stale_fallback must be one of {STALE_FALLBACKS}, got {self.stale_fallback!r}")
+        for name in ("auto_walk", "stand_weight_feedforward", "stance_nonlinear_effects",
+                     "swing_inertial_feedforward", "use_foot_contacts"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        for name in ("stand_kp", "stand_kd", "stance_kp", "stance_kd"):
+            v = getattr(self, name)
+            if not isinstance(v, (list, tuple)) or len(v) != 3:
+                raise ValueError(f"{name} must be a list [hip, thigh, calf] of 3 numbers, got {v!r}")
+            for x in v:
+                _check(name, x, 0.0, 500.0)
+            setattr(self, name, [float(x) for x in v])
+        _check("damping_kd", self.damping_kd, 0.0, 50.0, lo_open=True)
+        _check("stand_up_duration", self.stand_up_duration, 0.1, 10.0)
+        _check("sit_down_duration", self.sit_down_duration, 0.1, 10.0)
+        _check("stand_transition_duration", self.stand_transition_duration, 0.05, 10.0)
+        _check("ramp_initial_gain_fraction", self.ramp_initial_gain_fraction, 0.0, 1.0)
+        _check("ramp_gain_fraction_of_duration", self.ramp_gain_fraction_of_duration, 0.0, 1.0, lo_open=True)
+        _check("lying_thigh", self.lying_thigh, -math.pi, 2 * math.pi)
+        _check("lying_calf", self.lying_calf, -math.pi, math.pi)
+        _check("plan_max_age", self.plan_max_age, 0.0, 10.0, lo_open=True)
+        _check("forces_max_age", self.forces_max_age, 0.0, 10.0, lo_open=True)
+        _check("future_tolerance", self.future_tolerance, 0.0, 1.0)
+        _check("swing_cartesian_kp", self.swing_cartesian_kp, 0.0, 20000.0)
+        _check("swing_cartesian_kd", self.swing_cartesian_kd, 0.0, 500.0)
+        _check("swing_joint_kp_max", self.swing_joint_kp_max, 0.0, 1000.0)
+        _check("swing_joint_kd_max", self.swing_joint_kd_max, 0.0, 50.0)
+        _check("early_touchdown_phase", self.early_touchdown_phase, 0.0, 1.0)
+        _check("late_touchdown_rate", self.late_touchdown_rate, 0.0, 5.0)
+        _check("late_touchdown_max_depth", self.late_touchdown_max_depth, 0.0, 0.3)
+        _check("velocity_damping", self.velocity_damping, 0.0, 0.2)
+        for name in ("damping_kd", "stand_up_duration", "sit_down_duration", "stand_transition_duration",
+                     "ramp_initial_gain_fraction", "ramp_gain_fraction_of_duration", "lying_thigh",
+                     "lying_calf", "plan_max_age", "forces_max_age", "future_tolerance",
+                     "swing_cartesian_kp", "swing_cartesian_kd", "swing_joint_kp_max",
+                     "swing_joint_kd_max", "early_touchdown_phase", "late_touchdown_rate",
+                     "late_touchdown_max_depth", "velocity_damping"):
+            setattr(self, name, float(getattr(self, name)))
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "DriverParameters":
+        """Build from a mapping (a ROS parameter dict or YAML); unknown keys are an error."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"unknown driver parameter(s) {unknown}; known: {sorted(names)}")
+        return cls(**values)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass
+class DriverNodeParameters:
+    """The node's own wiring parameters (not used by the core)."""
+    match_stamps: bool = True          # step only when /joint_states and /odom carry the same stamp
+    #                                    (simulation); false: step on every /joint_states with the latest /odom
+    contacts_timeout: float = 0.05     # [s] wait for /foot_contacts of the same stamp while they arrive this fresh
+    odom_max_age: float = 0.05         # [s] match_stamps false: older /odom counts as missing
+    diagnostics_period: float = 1.0    # [s] wall time between periodic /diagnostics
+
+    def __post_init__(self):
+        if not isinstance(self.match_stamps, bool):
+            raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
+        _check("contacts_timeout", self.contacts_timeout, 0.0, 1.0)
+        _check("odom_max_age", self.odom_max_age, 0.0, 1.0, lo_open=True)
+        _check("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)
+        self.contacts_timeout = float(self.contacts_timeout)
+        self.odom_max_age = float(self.odom_max_age)
+        self.diagnostics_period = float(self.diagnostics_period)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "DriverNodeParameters":
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"unknown driver node parameter(s) {unknown}; known: {sorted(names)}")
+        return cls(**values)
+
+
+def _check(name, value, lo, hi, lo_open=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if (value <= lo if lo_open else value < lo) or value > hi:
+        bracket = "(" if lo_open else "["
+        raise ValueError(f"{name} must be in {bracket}{lo}, {hi}], got {value}")

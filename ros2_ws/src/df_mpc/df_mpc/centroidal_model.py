@@ -1,0 +1,141 @@
+"""Single-rigid-body (centroidal) model of the Go2 used by the MPC, and its exact discretization.
+
+State (13): [roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g]: Z-Y-X Euler angles, the CoM
+position, the world angular velocity, the CoM velocity, and the gravity magnitude g as a constant
+state (so the affine gravity term is part of A). Input (12): the four world-frame foot forces
+(FL, FR, RL, RR), acting from the ground on the feet.
+
+Linearized about a yaw and foot lever arms r_i = foot_i - CoM per step:
+    d/dt rpy = Rz(yaw)^T w             (exact at roll = pitch = 0)
+    d/dt p   = v
+    d/dt w   = I_w^-1 sum_i r_i x f_i,  I_w = Rz(yaw) I_com Rz(yaw)^T  (gyroscopic term dropped)
+    d/dt v   = sum_i f_i / m - g e_z
+    d/dt g   = 0
+Zero-order hold over dt is the matrix exponential of Z = [A B; 0 0] dt. Here Z^3 = 0 (A^2 has
+only the column of g, whose row of B is zero, and no row of A reads p), so the series stops and
+    Ad = I + A dt + A^2 dt^2 / 2,   Bd = B dt + A B dt^2 / 2
+is the exponential exactly, not an approximation (test_centroidal_model checks it against expm).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from df_common.conventions import FOOT_FRAMES, NUM_LEGS
+
+NX = 13           # model states (with g)
+NU = 12           # four 3D foot forces
+I_RPY, I_POS, I_OMEGA, I_VEL, I_G = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12
+
+
+@dataclass(frozen=True)
+class BodyModel:
+    """Mass properties of the whole robot as one rigid body, from the URDF at the SRDF standing pose."""
+    mass: float                 # [kg]
+    inertia: np.ndarray         # (3, 3) composite rotational inertia about the CoM, base axes [kg m^2]
+    com_offset: np.ndarray      # (3,) CoM in the base frame [m]
+    nominal_feet: np.ndarray    # (4, 3) foot frame origins in the base frame at the standing pose [m]
+    gravity: float = 9.81       # [m/s^2]
+
+    @property
+    def weight(self) -> float:
+        return self.mass * self.gravity
+
+
+def body_model_from_urdf(pinocchio_model=None, gravity: float = 9.81) -> BodyModel:
+    """Composite rigid body of the Go2 at the SRDF 'standing' joint angles (pinocchio.ccrba):
+    total mass, rotational inertia about the CoM and the CoM offset, in the base frame."""
+    import pinocchio as pin
+
+    from df_common.go2_model import load_pinocchio_model, standing_configuration
+
+    model = pinocchio_model if pinocchio_model is not None else load_pinocchio_model()
+    data = model.createData()
+    q = standing_configuration(model)
+    q[:3] = 0.0
+    q[3:7] = (0.0, 0.0, 0.0, 1.0)       # base at the origin, identity orientation: world = base axes
+    com = pin.centerOfMass(model, data, q)
+    pin.ccrba(model, data, q, np.zeros(model.nv))
+    inertia = np.array(data.Ig.inertia, dtype=float)        # about the CoM (Ig.lever is zero)
+    pin.framesForwardKinematics(model, data, q)
+    feet = np.array([data.oMf[model.getFrameId(name)].translation for name in FOOT_FRAMES])
+    return BodyModel(mass=float(data.Ig.mass), inertia=0.5 * (inertia + inertia.T),
+                     com_offset=np.array(com, dtype=float), nominal_feet=feet, gravity=gravity)
+
+
+def skew(v):
+    """Cross-product matrices of (..., 3) vectors: skew(a) @ b = a x b."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def yaw_rotations(yaw):
+    """Rz(yaw) for an (N,) array of yaws, shape (N, 3, 3)."""
+    yaw = np.asarray(yaw, dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros(yaw.shape + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1] = c, -s, s, c
+    R[..., 2, 2] = 1.0
+    return R
+
+
+def continuous_dynamics(body: BodyModel, yaw, lever_arms):
+    """Continuous A (N, 13, 13) and B (N, 13, 12) for yaws (N,) and lever arms (N, 4, 3)."""
+    yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
+    lever_arms = np.asarray(lever_arms, dtype=float).reshape(yaw.shape[0], NUM_LEGS, 3)
+    n = yaw.shape[0]
+    Rz = yaw_rotations(yaw)
+    inertia_inv_world = Rz @ np.linalg.inv(body.inertia) @ np.swapaxes(Rz, 1, 2)
+    A = np.zeros((n, NX, NX))
+    A[:, I_RPY, I_OMEGA] = np.swapaxes(Rz, 1, 2)
+    A[:, I_POS, I_VEL] = np.eye(3)
+    A[:, 11, I_G] = -1.0
+    B = np.zeros((n, NX, NU))
+    torque = inertia_inv_world[:, None] @ skew(lever_arms)            # (N, 4, 3, 3)
+    B[:, I_OMEGA, :] = np.swapaxes(torque, 1, 2).reshape(n, 3, NU)
+    B[:, I_VEL, :] = np.tile(np.eye(3) / body.mass, (1, NUM_LEGS))
+    return A, B
+
+
+def discrete_dynamics(body: BodyModel, yaw, lever_arms, dt: float):
+    """Zero-order-hold Ad (N, 13, 13), Bd (N, 13, 12): the exact exponential (Z^3 = 0, see above)."""
+    A, B = continuous_dynamics(body, yaw, lever_arms)
+    A_dt = A * dt
+    Ad = np.eye(NX) + A_dt + (A_dt @ A_dt) * 0.5
+    Bd = B * dt + (A_dt @ B) * (0.5 * dt)
+    return Ad, Bd
+
+
+def base_to_com(body: BodyModel, rpy_rotation, position, angular_velocity, linear_velocity):
+    """CoM position and velocity from the base origin's (works on (..., 3) arrays)."""
+    offset = np.einsum("...ij,j->...i", rpy_rotation, body.com_offset)
+    return position + offset, linear_velocity + np.cross(angular_velocity, offset)
+
+
+def com_to_base(body: BodyModel, rpy_rotation, com_position, angular_velocity, com_velocity):
+    """Inverse of base_to_com."""
+    offset = np.einsum("...ij,j->...i", rpy_rotation, body.com_offset)
+    return com_position - offset, com_velocity - np.cross(angular_velocity, offset)
+
+
+def rpy_rotations(rpy):
+    """R = Rz(yaw) Ry(pitch) Rx(roll) for (..., 3) Euler angles, shape (..., 3, 3)."""
+    rpy = np.asarray(rpy, dtype=float)
+    cr, sr = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
+    cp, sp = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    cy, sy = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
+    R = np.empty(rpy.shape[:-1] + (3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R

@@ -1,0 +1,98 @@
+"""Tunables of the MPC and of its node, with the ranges they are validated against.
+
+Defaults are mirrored in config/df_mpc.yaml (key `mpc_node`); docs/mpc.md says where each came from.
+"""
+
+import math
+from dataclasses import dataclass, field, fields
+
+from df_common.conventions import BODY_STATE_FIELDS
+
+# design.md's prototype weights, BODY_STATE_FIELDS order (roll pitch yaw x y z wx wy wz vx vy vz).
+# wx and wy were not named there; 0.01 was chosen by the closed-loop measurement in docs/mpc.md.
+DEFAULT_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 20.0, 50.0, 0.01, 0.01, 0.3, 0.2, 2.0, 0.1)
+
+
+def _check_number(name, value, lo, hi, lo_open=False, hi_open=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    below = value <= lo if lo_open else value < lo
+    above = value >= hi if hi_open else value > hi
+    if below or above:
+        raise ValueError(f"{name} = {value!r} is outside the allowed range "
+                         f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
+
+
+def _check_int(name, value, lo, hi):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if not lo <= value <= hi:
+        raise ValueError(f"{name} = {value} is outside the allowed range [{lo}, {hi}]")
+
+
+@dataclass
+class MpcParameters:
+    """What the convex centroidal MPC is built from. Validated on construction."""
+    horizon: int = 15                 # N steps
+    dt: float = 0.02                  # step [s]; the plan's dt must equal it
+    state_weights: tuple = DEFAULT_STATE_WEIGHTS  # 12 weights on BODY_STATE_FIELDS errors
+    force_weight: float = 1e-6        # effort weight per N^2
+    mu: float = 0.6                   # friction coefficient of the pyramid
+    f_min: float = 10.0               # normal force bounds of a stance foot [N]
+    f_max: float = 200.0
+    max_solve_ms: float = 4.0         # OSQP time limit per solve; over it: fallback
+    osqp_eps_abs: float = 1e-3        # OSQP tolerances, in the scaled QP (forces / (m g)); chosen
+    osqp_eps_rel: float = 1e-3        # by the measurement in docs/mpc.md
+    osqp_max_iter: int = 4000
+    osqp_check_termination: int = 10  # iterations between OSQP's convergence checks
+    accept_inaccurate: bool = True    # use OSQP's "solved inaccurate" results (see docs/mpc.md)
+
+    def __post_init__(self):
+        _check_int("horizon", self.horizon, 2, 60)
+        _check_number("dt", self.dt, 0.002, 0.1)
+        w = self.state_weights
+        if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != len(BODY_STATE_FIELDS):
+            raise ValueError(f"state_weights must be {len(BODY_STATE_FIELDS)} numbers "
+                             f"({', '.join(BODY_STATE_FIELDS)}), got {w!r}")
+        for name, value in zip(BODY_STATE_FIELDS, w):
+            _check_number(f"state_weights[{name}]", value, 0.0, 1e6)
+        self.state_weights = tuple(float(v) for v in w)
+        if not any(v > 0 for v in self.state_weights):
+            raise ValueError("state_weights: at least one weight must be positive")
+        _check_number("force_weight", self.force_weight, 0.0, 1.0, lo_open=True)
+        _check_number("mu", self.mu, 0.0, 2.0, lo_open=True)
+        _check_number("f_min", self.f_min, 0.0, 1000.0)
+        _check_number("f_max", self.f_max, 0.0, 5000.0, lo_open=True)
+        if not self.f_max > self.f_min:
+            raise ValueError(f"f_max ({self.f_max}) must be greater than f_min ({self.f_min})")
+        _check_number("max_solve_ms", self.max_solve_ms, 0.1, 1000.0)
+        _check_number("osqp_eps_abs", self.osqp_eps_abs, 1e-12, 0.1)
+        _check_number("osqp_eps_rel", self.osqp_eps_rel, 0.0, 0.1)
+        _check_int("osqp_max_iter", self.osqp_max_iter, 1, 1_000_000)
+        _check_int("osqp_check_termination", self.osqp_check_termination, 1, 1000)
+        if not isinstance(self.accept_inaccurate, bool):
+            raise ValueError(f"accept_inaccurate must be true or false, got {self.accept_inaccurate!r}")
+
+
+@dataclass
+class MpcNodeParameters:
+    """The node's own tunables (the MPC's are in MpcParameters)."""
+    rate_hz: float = 200.0            # solves per second of sim time
+    max_state_age: float = 0.02       # [s] sim time since the newest robot state
+    max_plan_age: float = 0.1         # [s] sim time between the plan's t0 and the state
+    mpc: MpcParameters = field(default_factory=MpcParameters)
+
+    def __post_init__(self):
+        _check_number("rate_hz", self.rate_hz, 100.0, 1000.0)
+        _check_number("max_state_age", self.max_state_age, 0.0, 1.0, lo_open=True)
+        _check_number("max_plan_age", self.max_plan_age, 0.0, 1.0, lo_open=True)
+        if not isinstance(self.mpc, MpcParameters):
+            raise ValueError("mpc must be an MpcParameters")
+        horizon_time = self.mpc.horizon * self.mpc.dt
+        if self.max_plan_age >= horizon_time - self.mpc.dt:
+            raise ValueError(f"max_plan_age ({self.max_plan_age} s) must be shorter than the horizon "
+                             f"less one step ({horizon_time - self.mpc.dt:.3f} s)")
+
+
+def mpc_parameter_names():
+    return tuple(f.name for f in fields(MpcParameters))

@@ -1,0 +1,171 @@
+"""df_sim's tunables: `SimParameters` for the ROS-free simulation core and `SimNodeParameters` for
+the node around it. Defaults are mirrored in config/df_sim.yaml (key `sim_node`); every field is a
+ROS parameter of the same name. Robot numbers (masses, inertias, limits, standing pose) are not
+here: they come from the URDF and SRDF."""
+
+import math
+from dataclasses import dataclass, fields
+
+INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4")
+
+
+@dataclass(frozen=True)
+class SimParameters:
+    # Physics.
+    timestep: float = 0.001                 # physics step (physics_dt) [s]
+    control_dt: float = 0.002               # one control tick: state out, command in [s]; multiple of timestep
+    integrator: str = "implicitfast"        # MuJoCo integrator; implicitfast treats the motors' kd implicitly
+    foot_radius: float = 0.022              # contact sphere at each URDF foot frame [m]
+    friction: float = 0.9                   # sliding friction of feet, legs and terrain
+    impratio: float = 1.0                   # MuJoCo elliptic-cone impedance ratio (>1: stiffer friction)
+    joint_damping: float = 0.0              # extra viscous joint damping [N m s/rad]; the URDF has none
+    joint_armature: float = 0.0             # extra reflected rotor inertia [kg m^2]; the URDF has none
+    contact_force_threshold: float = 1.0    # a foot is "in contact" above this normal force [N]
+    # Start state (the trial's defaults; /sim/reset can change them).
+    lateral_offset: float = 0.0             # start offset from the beam axis (map start.y) [m]
+    yaw_offset: float = 0.0                 # start yaw added to the map's start.yaw [rad]
+    seed: int = 0                           # seeds pushes and state noise
+    # Watchdog.
+    watchdog_timeout: float = 0.1           # sim time without a leg command before damping [s]
+    watchdog_kd: float = 2.0                # damping gain while the watchdog holds [N m s/rad]
+    hold_until_first_command: bool = True   # robot held at the start pose until the first command
+    # Pushes on the trunk (off by default).
+    push_enabled: bool = False
+    push_force_max: float = 25.0            # force magnitude up to this [N]
+    push_force_min: float = 0.0             # and at least this [N] (after the ramp)
+    push_torque_max: float = 0.0            # torque magnitude up to this [N m]
+    push_duration_min: float = 0.1          # each push is held for a random time in [min, max] [s]
+    push_duration_max: float = 0.4
+    push_start_time: float = 1.0            # no pushes during the first seconds of a trial [s]
+    push_ramp_time: float = 2.0             # envelope ramps from 0 to 1 over this after the start [s]
+    push_lateral_only: bool = False         # pushes along world y only (no torque)
+    # Noise and latency on the published state (off by default).
+    noise_joint_position: float = 0.0       # standard deviations [rad], [rad/s], [m], [rad], ...
+    noise_joint_velocity: float = 0.0
+    noise_base_position: float = 0.0
+    noise_base_orientation: float = 0.0
+    noise_base_linear_velocity: float = 0.0
+    noise_base_angular_velocity: float = 0.0
+    noise_imu_acceleration: float = 0.0
+    latency_ticks: int = 0                  # published state is this many control ticks old
+    # Fall detection.
+    fall_min_base_height: float = 0.15      # base origin above the ground under it [m]
+    fall_max_roll: float = 0.6              # [rad]
+    fall_max_pitch: float = 0.6             # [rad]
+
+    def __post_init__(self):
+        _positive(self, "timestep", 1e-5, 0.01)
+        _positive(self, "control_dt", 1e-5, 0.1)
+        ratio = self.control_dt / self.timestep
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(f"control_dt ({self.control_dt}) must be a whole multiple (>= 1) of "
+                             f"timestep ({self.timestep})")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        _positive(self, "foot_radius", 0.005, 0.05)
+        _positive(self, "friction", 0.05, 3.0)
+        _positive(self, "impratio", 1.0, 1000.0)
+        _nonnegative(self, "joint_damping", 10.0)
+        _nonnegative(self, "joint_armature", 1.0)
+        _nonnegative(self, "contact_force_threshold", 100.0)
+        _finite(self, "lateral_offset", -1.0, 1.0)
+        _finite(self, "yaw_offset", -math.pi, math.pi)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2 ** 32:
+            raise ValueError(f"seed must be an integer in [0, 2^32), got {self.seed!r}")
+        _positive(self, "watchdog_timeout", 1e-3, 10.0)
+        _positive(self, "watchdog_kd", 1e-3, 100.0)
+        _nonnegative(self, "push_force_max", 1000.0)
+        _finite(self, "push_force_min", 0.0, self.push_force_max)
+        _nonnegative(self, "push_torque_max", 200.0)
+        _positive(self, "push_duration_min", 1e-3, 10.0)
+        _finite(self, "push_duration_max", self.push_duration_min, 10.0)
+        _nonnegative(self, "push_start_time", 1e4)
+        _nonnegative(self, "push_ramp_time", 1e4)
+        for f in fields(self):
+            if f.name.startswith("noise_"):
+                _nonnegative(self, f.name, 10.0)
+        if isinstance(self.latency_ticks, bool) or not isinstance(self.latency_ticks, int) \
+                or not 0 <= self.latency_ticks <= 1000:
+            raise ValueError(f"latency_ticks must be an integer in [0, 1000], got {self.latency_ticks!r}")
+        _positive(self, "fall_min_base_height", 0.0, 2.0)
+        _positive(self, "fall_max_roll", 0.0, math.pi)
+        _positive(self, "fall_max_pitch", 0.0, math.pi / 2)
+
+    @property
+    def steps_per_tick(self) -> int:
+        return int(round(self.control_dt / self.timestep))
+
+
+@dataclass(frozen=True)
+class SimNodeParameters:
+    map: str = "maps/beam_0.15.yaml"        # terrain file (relative paths: from the working directory)
+    synchronous: bool = False               # step only on the leg command answering the last state
+    sync_timeout: float = 1.0               # wall seconds to wait for that command before stepping on [s]
+    status_rate: float = 50.0               # /sim/status rate in sim time [Hz]
+    diagnostics_period: float = 1.0         # /diagnostics period in wall time [s]
+    viewer: bool = False                    # MuJoCo passive viewer (needs a display)
+    record_video: str = ""                  # write the trial to this .gif or .mp4 ("" = no video)
+    video_fps: float = 25.0
+    video_width: int = 480
+    video_height: int = 360
+
+    def __post_init__(self):
+        if not isinstance(self.map, str) or not self.map:
+            raise ValueError("map must be the path of a maps/*.yaml terrain file")
+        _positive(self, "sync_timeout", 1e-3, 600.0)
+        _positive(self, "status_rate", 0.1, 1000.0)
+        _positive(self, "diagnostics_period", 0.01, 60.0)
+        if self.record_video and not self.record_video.lower().endswith((".gif", ".mp4")):
+            raise ValueError(f"record_video must end in .gif or .mp4, got {self.record_video!r}")
+        _positive(self, "video_fps", 1.0, 120.0)
+        for name in ("video_width", "video_height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= 4096:
+                raise ValueError(f"{name} must be an integer in [16, 4096], got {v!r}")
+
+
+def _value(obj, name):
+    v = getattr(obj, name)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _finite(obj, name, lo, hi):
+    v = _value(obj, name)
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} must be within [{lo}, {hi}], got {v}")
+
+
+def _positive(obj, name, lo, hi):
+    v = _value(obj, name)
+    if not (v > lo if lo == 0.0 else v >= lo) or v > hi:
+        bracket = "(" if lo == 0.0 else "["
+        raise ValueError(f"{name} must be within {bracket}{lo}, {hi}], got {v}")
+
+
+def _nonnegative(obj, name, hi):
+    _finite(obj, name, 0.0, hi)
+
+
+def from_dict(cls, values: dict):
+    """Build `cls` from a mapping, ignoring keys that belong to the other dataclass; a key of
+    neither raises. Integers given as floats (1.0) for int fields are accepted."""
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(values) - set(parameter_names()))
+    if unknown:
+        raise ValueError(f"unknown df_sim parameter(s) {unknown}: allowed are {parameter_names()}")
+    kwargs = {}
+    for key, value in values.items():
+        if key in known:
+            default = known[key].default
+            if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, float) \
+                    and value.is_integer():
+                value = int(value)
+            kwargs[key] = value
+    return cls(**kwargs)
+
+
+def parameter_names():
+    """Every ROS parameter of the sim node: both dataclasses' fields."""
+    return [f.name for f in fields(SimNodeParameters)] + [f.name for f in fields(SimParameters)]
