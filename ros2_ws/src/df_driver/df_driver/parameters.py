@@ -8,9 +8,7 @@ and SRDF through Pinocchio. Joint gains given as [hip, thigh, calf] apply to all
 import math
 from dataclasses import dataclass, field, fields
 
-from df_common.types import MODE_NAMES
 
-MODE_BY_NAME = {name: code for code, name in MODE_NAMES.items()}
 START_MODES = ("passive", "damping", "stand_up", "sit_down")
 STALE_FALLBACKS = ("stand", "damping")
 
@@ -59,7 +57,7 @@ class DriverParameters:
     late_touchdown_rate: float = 0.3      # [m/s] how fast a late foot keeps reaching down
     late_touchdown_max_depth: float = 0.06  # [m] below the foothold; then the leg is taken as stance
     use_foot_contacts: bool = True        # false: stance/swing from the schedule alone
-    velocity_damping: float = 0.01        # [m] damping of the 3x3 velocity solves near singularity
+    velocity_damping: float = 0.005       # [m] damping of the 3x3 velocity solves near singularity
 
     def __post_init__(self):
         self.validate()

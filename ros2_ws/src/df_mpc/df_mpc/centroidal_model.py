@@ -101,8 +101,50 @@ def continuous_dynamics(body: BodyModel, yaw, lever_arms):
     return A, B
 
 
+class CentroidalModel:
+    """The discretized model at step dt, split into what is constant and what changes per step.
+
+    Ad = Ad_const + [rows rpy, columns w: Rz(yaw)^T dt]
+    Bd = Bd_const + [rows rpy: Rz^T M dt^2 / 2; rows w: M dt],  M = I_w^-1 [r_i]x per foot
+    where Ad_const, Bd_const hold the position, velocity and gravity terms."""
+
+    def __init__(self, body: BodyModel, dt: float):
+        self.body = body
+        self.dt = float(dt)
+        self.inertia_inv = np.linalg.inv(body.inertia)
+        A, B = continuous_dynamics(body, [0.0], np.zeros((1, NUM_LEGS, 3)))
+        A[0, I_RPY, I_OMEGA] = 0.0               # the yaw-dependent block is added per step
+        A_dt = A[0] * dt
+        self.Ad_const = np.eye(NX) + A_dt + (A_dt @ A_dt) * 0.5
+        self.Bd_const = B[0] * dt + (A_dt @ B[0]) * (0.5 * dt)
+
+    def blocks(self, yaw, lever_arms):
+        """Per-step parts of Ad and Bd: rot (N, 3, 3) = Rz^T dt, b_rpy (N, 3, 12), b_omega (N, 3, 12)."""
+        dt = self.dt
+        Rz = yaw_rotations(yaw)
+        RzT = np.swapaxes(Rz, 1, 2)
+        inertia_inv_world = Rz @ self.inertia_inv @ RzT
+        torque = inertia_inv_world[:, None] @ skew(lever_arms)            # (N, 4, 3, 3)
+        n = Rz.shape[0]
+        b_omega = np.swapaxes(torque, 1, 2).reshape(n, 3, NU) * dt
+        b_rpy = (RzT @ b_omega) * (0.5 * dt)
+        return RzT * dt, b_rpy, b_omega
+
+    def discrete(self, yaw, lever_arms):
+        """Zero-order-hold Ad (N, 13, 13), Bd (N, 13, 12) for yaws (N,) and lever arms (N, 4, 3)."""
+        rot, b_rpy, b_omega = self.blocks(np.atleast_1d(yaw), lever_arms)
+        n = rot.shape[0]
+        Ad = np.repeat(self.Ad_const[None], n, axis=0)
+        Ad[:, I_RPY, I_OMEGA] += rot
+        Bd = np.repeat(self.Bd_const[None], n, axis=0)
+        Bd[:, I_RPY] += b_rpy
+        Bd[:, I_OMEGA] += b_omega
+        return Ad, Bd
+
+
 def discrete_dynamics(body: BodyModel, yaw, lever_arms, dt: float):
-    """Zero-order-hold Ad (N, 13, 13), Bd (N, 13, 12): the exact exponential (Z^3 = 0, see above)."""
+    """Ad (N, 13, 13), Bd (N, 13, 12) by the series I + Z + Z^2 / 2 of the continuous model, which
+    is the exact exponential since Z^3 = 0 (CentroidalModel.discrete gives the same, faster)."""
     A, B = continuous_dynamics(body, yaw, lever_arms)
     A_dt = A * dt
     Ad = np.eye(NX) + A_dt + (A_dt @ A_dt) * 0.5
@@ -110,32 +152,42 @@ def discrete_dynamics(body: BodyModel, yaw, lever_arms, dt: float):
     return Ad, Bd
 
 
-def base_to_com(body: BodyModel, rpy_rotation, position, angular_velocity, linear_velocity):
-    """CoM position and velocity from the base origin's (works on (..., 3) arrays)."""
-    offset = np.einsum("...ij,j->...i", rpy_rotation, body.com_offset)
-    return position + offset, linear_velocity + np.cross(angular_velocity, offset)
+def cross_rows(a, b):
+    """Row-wise cross products of (N, 3) arrays (np.cross is slow for small arrays)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
-def com_to_base(body: BodyModel, rpy_rotation, com_position, angular_velocity, com_velocity):
+def base_to_com(body: BodyModel, rotation, position, angular_velocity, linear_velocity):
+    """CoM position and velocity from the base origin's, for rotations (N, 3, 3) and (N, 3) rows."""
+    offset = rotation @ body.com_offset
+    return position + offset, linear_velocity + cross_rows(angular_velocity, offset)
+
+
+def com_to_base(body: BodyModel, rotation, com_position, angular_velocity, com_velocity):
     """Inverse of base_to_com."""
-    offset = np.einsum("...ij,j->...i", rpy_rotation, body.com_offset)
-    return com_position - offset, com_velocity - np.cross(angular_velocity, offset)
+    offset = rotation @ body.com_offset
+    return com_position - offset, com_velocity - cross_rows(angular_velocity, offset)
 
 
 def rpy_rotations(rpy):
-    """R = Rz(yaw) Ry(pitch) Rx(roll) for (..., 3) Euler angles, shape (..., 3, 3)."""
+    """R = Rz(yaw) Ry(pitch) Rx(roll) for (N, 3) Euler angles, shape (N, 3, 3)."""
     rpy = np.asarray(rpy, dtype=float)
-    cr, sr = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    cp, sp = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
-    cy, sy = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
-    R = np.empty(rpy.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
+    c, s = np.cos(rpy), np.sin(rpy)
+    cr, cp, cy = c[:, 0], c[:, 1], c[:, 2]
+    sr, sp, sy = s[:, 0], s[:, 1], s[:, 2]
+    cysp, sysp = cy * sp, sy * sp
+    R = np.empty((rpy.shape[0], 3, 3))
+    R[:, 0, 0] = cy * cp
+    R[:, 0, 1] = cysp * sr - sy * cr
+    R[:, 0, 2] = cysp * cr + sy * sr
+    R[:, 1, 0] = sy * cp
+    R[:, 1, 1] = sysp * sr + cy * cr
+    R[:, 1, 2] = sysp * cr - cy * sr
+    R[:, 2, 0] = -sp
+    R[:, 2, 1] = cp * sr
+    R[:, 2, 2] = cp * cr
     return R

@@ -45,6 +45,8 @@ class MpcParameters:
     osqp_eps_rel: float = 1e-3        # by the measurement in docs/mpc.md
     osqp_max_iter: int = 4000
     osqp_check_termination: int = 10  # iterations between OSQP's convergence checks
+    osqp_scaling: int = 10            # OSQP's Ruiz equilibration passes (redone on every update)
+    osqp_polishing: bool = False      # OSQP's active-set polishing step
     accept_inaccurate: bool = True    # use OSQP's "solved inaccurate" results (see docs/mpc.md)
 
     def __post_init__(self):
@@ -70,6 +72,9 @@ class MpcParameters:
         _check_number("osqp_eps_rel", self.osqp_eps_rel, 0.0, 0.1)
         _check_int("osqp_max_iter", self.osqp_max_iter, 1, 1_000_000)
         _check_int("osqp_check_termination", self.osqp_check_termination, 1, 1000)
+        _check_int("osqp_scaling", self.osqp_scaling, 0, 100)
+        if not isinstance(self.osqp_polishing, bool):
+            raise ValueError(f"osqp_polishing must be true or false, got {self.osqp_polishing!r}")
         if not isinstance(self.accept_inaccurate, bool):
             raise ValueError(f"accept_inaccurate must be true or false, got {self.accept_inaccurate!r}")
 

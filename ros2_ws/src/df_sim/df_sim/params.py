@@ -17,6 +17,7 @@ class SimParameters:
     integrator: str = "implicitfast"        # MuJoCo integrator; implicitfast treats the motors' kd implicitly
     foot_radius: float = 0.022              # contact sphere at each URDF foot frame [m]
     friction: float = 0.9                   # sliding friction of feet, legs and terrain
+    contact_timeconst: float = 0.005        # MuJoCo contact solref time constant [s] (>= 2 timesteps)
     impratio: float = 1.0                   # MuJoCo elliptic-cone impedance ratio (>1: stiffer friction)
     joint_damping: float = 0.0              # extra viscous joint damping [N m s/rad]; the URDF has none
     joint_armature: float = 0.0             # extra reflected rotor inertia [kg m^2]; the URDF has none
@@ -64,6 +65,7 @@ class SimParameters:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         _positive(self, "foot_radius", 0.005, 0.05)
         _positive(self, "friction", 0.05, 3.0)
+        _finite(self, "contact_timeconst", 2 * self.timestep, 0.1)
         _positive(self, "impratio", 1.0, 1000.0)
         _nonnegative(self, "joint_damping", 10.0)
         _nonnegative(self, "joint_armature", 1.0)
@@ -146,26 +148,3 @@ def _positive(obj, name, lo, hi):
 
 def _nonnegative(obj, name, hi):
     _finite(obj, name, 0.0, hi)
-
-
-def from_dict(cls, values: dict):
-    """Build `cls` from a mapping, ignoring keys that belong to the other dataclass; a key of
-    neither raises. Integers given as floats (1.0) for int fields are accepted."""
-    known = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(values) - set(parameter_names()))
-    if unknown:
-        raise ValueError(f"unknown df_sim parameter(s) {unknown}: allowed are {parameter_names()}")
-    kwargs = {}
-    for key, value in values.items():
-        if key in known:
-            default = known[key].default
-            if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, float) \
-                    and value.is_integer():
-                value = int(value)
-            kwargs[key] = value
-    return cls(**kwargs)
-
-
-def parameter_names():
-    """Every ROS parameter of the sim node: both dataclasses' fields."""
-    return [f.name for f in fields(SimNodeParameters)] + [f.name for f in fields(SimParameters)]

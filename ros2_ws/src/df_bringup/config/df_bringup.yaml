@@ -1,0 +1,50 @@
+# df_bringup parameters (ROS parameter file). One top-level key per node; defaults mirror the
+# parameter dataclasses (recording.RecorderParameters, plan_markers.PlanMarkerParameters).
+recorder_node:
+  ros__parameters:
+    # "topic type [reliable|best_effort] [volatile|transient_local]"; default reliable volatile
+    topics:
+      - "/clock rosgraph_msgs/msg/Clock"
+      - "/joint_states sensor_msgs/msg/JointState"
+      - "/imu/data sensor_msgs/msg/Imu"
+      - "/odom nav_msgs/msg/Odometry"
+      - "/foot_contacts df_msgs/msg/FootContacts"
+      - "/cmd_vel geometry_msgs/msg/Twist"
+      - "/plan df_msgs/msg/Plan"
+      - "/mpc/forces df_msgs/msg/MpcForces"
+      - "/leg_command df_msgs/msg/LegCommand"
+      - "/sim/status df_msgs/msg/SimStatus"
+      - "/diagnostics diagnostic_msgs/msg/DiagnosticArray"
+      - "/plan_markers visualization_msgs/msg/MarkerArray"
+      - "/terrain/map std_msgs/msg/String transient_local"
+      - "/terrain/traversability nav_msgs/msg/OccupancyGrid transient_local"
+    bag_dir: ""            # "" = <bag_root>/<YYYYmmdd_HHMMSS>_<bag_name>
+    bag_root: ""           # "" = $DF_ROOT/bags
+    bag_name: "trial"
+    trial_metadata: ""     # JSON or YAML mapping (gait, duty_factor, speed, beam_width, seed, ...)
+    queue_depth: 1000      # subscription history (reliable, keep last)
+    writer_thread: false   # false: write in the subscription callback (measured: keeps up, docs/bags.md)
+    compression: "none"    # MCAP chunk compression: none | lz4 | zstd
+    status_period: 1.0     # [s] diagnostics period
+
+plan_markers_node:
+  ros__parameters:
+    rate: 20.0                  # [Hz]
+    frame_id: "odom"
+    max_plan_age: 1.0           # [s] without a plan: terrain only
+    foothold_diameter: 0.04     # [m]
+    foot_diameter: 0.035        # [m]
+    swing_samples: 16
+    line_width: 0.008           # [m]
+    force_scale: 0.004          # [m/N]
+    arrow_shaft_diameter: 0.012 # [m]
+    floor_margin: 0.5           # [m]
+    valid_color: [0.1, 0.8, 0.2, 0.9]
+    invalid_color: [0.9, 0.1, 0.1, 0.9]
+    stance_color: [0.15, 0.35, 0.95, 1.0]
+    swing_color: [1.0, 0.6, 0.0, 1.0]
+    path_color: [1.0, 0.85, 0.2, 0.9]
+    force_color: [0.8, 0.1, 0.8, 0.9]
+    beam_color: [0.55, 0.4, 0.25, 1.0]
+    platform_color: [0.6, 0.6, 0.6, 1.0]
+    floor_color: [0.6, 0.15, 0.15, 0.25]

@@ -1,0 +1,173 @@
+"""What the recorder records and where: its parameters (mirrored in config/df_bringup.yaml,
+section recorder_node), the stack's topic table, the bag directory name, the trial metadata
+stored in the bag and the code version. ROS-free."""
+
+import datetime
+import json
+import math
+import os
+import re
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from df_bringup.bag_writer import COMPRESSION
+from df_bringup.msg_definitions import full_type_name
+
+# Every topic of the stack's graph, "topic type [reliable|best_effort] [volatile|transient_local]".
+DEFAULT_TOPICS = (
+    "/clock rosgraph_msgs/msg/Clock",
+    "/joint_states sensor_msgs/msg/JointState",
+    "/imu/data sensor_msgs/msg/Imu",
+    "/odom nav_msgs/msg/Odometry",
+    "/foot_contacts df_msgs/msg/FootContacts",
+    "/cmd_vel geometry_msgs/msg/Twist",
+    "/plan df_msgs/msg/Plan",
+    "/mpc/forces df_msgs/msg/MpcForces",
+    "/leg_command df_msgs/msg/LegCommand",
+    "/sim/status df_msgs/msg/SimStatus",
+    "/diagnostics diagnostic_msgs/msg/DiagnosticArray",
+    "/plan_markers visualization_msgs/msg/MarkerArray",
+    "/terrain/map std_msgs/msg/String transient_local",
+    "/terrain/traversability nav_msgs/msg/OccupancyGrid transient_local",
+)
+RELIABILITIES = ("reliable", "best_effort")
+DURABILITIES = ("volatile", "transient_local")
+_TOPIC_NAME = re.compile(r"^/[A-Za-z0-9_/~{}]*$")
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    name: str
+    type: str                       # "pkg/msg/Type"
+    reliability: str = "reliable"
+    durability: str = "volatile"
+
+
+def parse_topic_spec(text: str) -> TopicSpec:
+    """One entry of the `topics` parameter: "topic type [reliability] [durability]"."""
+    parts = str(text).split()
+    if len(parts) < 2:
+        raise ValueError(f"topics: entry {text!r} must be 'topic pkg/msg/Type [reliable|best_effort] "
+                         "[volatile|transient_local]'")
+    name, msg_type, options = parts[0], parts[1], parts[2:]
+    if not _TOPIC_NAME.match(name) or "//" in name or (len(name) > 1 and name.endswith("/")):
+        raise ValueError(f"topics: {name!r} is not an absolute topic name")
+    try:
+        msg_type = full_type_name(msg_type)
+    except ValueError as e:
+        raise ValueError(f"topics: {name}: {e}") from None
+    reliability, durability = "reliable", "volatile"
+    for opt in options:
+        if opt in RELIABILITIES:
+            reliability = opt
+        elif opt in DURABILITIES:
+            durability = opt
+        else:
+            raise ValueError(f"topics: {name}: unknown option {opt!r}, allowed {RELIABILITIES + DURABILITIES}")
+    return TopicSpec(name, msg_type, reliability, durability)
+
+
+@dataclass
+class RecorderParameters:
+    topics: tuple = DEFAULT_TOPICS  # see DEFAULT_TOPICS for the entry format
+    bag_dir: str = ""               # the bag directory; "" means <bag_root>/<YYYYmmdd_HHMMSS>_<bag_name>
+    bag_root: str = ""              # "" means $DF_ROOT/bags (the repository's bags/)
+    bag_name: str = "trial"
+    trial_metadata: str = ""        # JSON or YAML mapping: gait, duty factor, speed, beam width, seed, ...
+    queue_depth: int = 1000         # subscription history depth (reliable, keep last)
+    writer_thread: bool = False     # False: write in the subscription callback; True: queue to a thread
+    compression: str = "none"       # MCAP chunk compression: none (rosbag2's default), lz4, zstd
+    status_period: float = 1.0      # [s] between diagnostics on /diagnostics
+
+    def __post_init__(self):
+        self.topics = tuple(self.topics)
+        if not self.topics:
+            raise ValueError("topics must name at least one topic")
+        specs = self.topic_specs()
+        names = [s.name for s in specs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"topics: a topic is listed twice in {names}")
+        if not (isinstance(self.queue_depth, int) and 1 <= self.queue_depth <= 100000):
+            raise ValueError(f"queue_depth must be an integer in [1, 100000], got {self.queue_depth!r}")
+        if self.compression not in COMPRESSION:
+            raise ValueError(f"compression must be one of {sorted(COMPRESSION)}, got {self.compression!r}")
+        if not (isinstance(self.status_period, (int, float)) and math.isfinite(self.status_period)
+                and 0.05 <= self.status_period <= 60.0):
+            raise ValueError(f"status_period must be within [0.05, 60] s, got {self.status_period!r}")
+        if not re.match(r"^[A-Za-z0-9_.-]+$", self.bag_name):
+            raise ValueError(f"bag_name must be letters, digits, '_', '.', '-', got {self.bag_name!r}")
+        parse_trial_metadata(self.trial_metadata)
+
+    def topic_specs(self):
+        return [parse_topic_spec(t) for t in self.topics]
+
+
+def parse_trial_metadata(text: str) -> dict:
+    """The trial_metadata parameter: empty, or a JSON/YAML mapping."""
+    if not text or not str(text).strip():
+        return {}
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ValueError(f"trial_metadata is neither JSON nor YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"trial_metadata must be a mapping (gait, duty_factor, speed, ...), got {type(data).__name__}")
+    json.dumps(data)  # must be storable as JSON; yaml dates etc. are not
+    return data
+
+
+def repo_root() -> Path:
+    """$DF_ROOT if set, else the repository this file is in (symlink install: the source tree)."""
+    if os.environ.get("DF_ROOT"):
+        return Path(os.environ["DF_ROOT"])
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        if (parent / ".git").exists():
+            return parent
+    return Path.cwd()
+
+
+def default_bag_dir(bag_root: str = "", bag_name: str = "trial", now: datetime.datetime = None) -> Path:
+    root = Path(bag_root) if bag_root else repo_root() / "bags"
+    now = now or datetime.datetime.now()
+    return root / f"{now.strftime('%Y%m%d_%H%M%S')}_{bag_name}"
+
+
+def resolve_bag_dir(params: RecorderParameters) -> Path:
+    return Path(params.bag_dir) if params.bag_dir else default_bag_dir(params.bag_root, params.bag_name)
+
+
+def _git(repo: Path, *args) -> str:
+    try:
+        out = subprocess.run(["git", "--no-optional-locks", "-C", str(repo), *args], capture_output=True,
+                             text=True, timeout=5.0, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return out.stdout.strip()
+
+
+def code_version(repo: Path = None) -> dict:
+    """{"describe", "commit", "dirty"} of the repository (read-only git calls), or "unknown"s."""
+    repo = Path(repo) if repo else repo_root()
+    commit = _git(repo, "rev-parse", "HEAD")
+    if not commit:
+        return {"describe": "unknown", "commit": "unknown", "dirty": None}
+    status = _git(repo, "status", "--porcelain", "--untracked-files=no")
+    return {"describe": _git(repo, "describe", "--always", "--tags") or commit[:7], "commit": commit,
+            "dirty": bool(status)}
+
+
+def trial_metadata(params: RecorderParameters, bag_dir: Path, repo: Path = None) -> dict:
+    """What goes into the bag: the trial_metadata parameter, plus code_version and the recorder's
+    own settings (without overwriting keys given by the caller)."""
+    meta = parse_trial_metadata(params.trial_metadata)
+    meta.setdefault("code_version", code_version(repo))
+    meta.setdefault("bag", {"dir": str(bag_dir), "topics": list(params.topics)})
+    return meta
+
+
+__all__ = ["DEFAULT_TOPICS", "RecorderParameters", "TopicSpec", "code_version", "default_bag_dir",
+           "parse_topic_spec", "parse_trial_metadata", "resolve_bag_dir", "trial_metadata"]

@@ -1,0 +1,32 @@
+"""Every node executable named in the README exists where `ros2 run` looks for it, starts, prints
+its parameters, and stops cleanly on SIGINT."""
+
+import pytest
+
+from df_common.process_testing import ManagedProcess, loopback_env, node_executable
+
+NODES = [
+    ("df_sim", "sim_node"),
+    ("df_planner", "planner_node"),
+    ("df_mpc", "mpc_node"),
+    ("df_driver", "driver_node"),
+    ("df_driver", "go2_bridge_node"),
+    ("df_bringup", "recorder_node"),
+    ("df_bringup", "plan_markers_node"),
+    ("df_bringup", "scripted_teleop"),
+]
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("package, executable", NODES)
+def test_node_starts_prints_parameters_and_stops_on_sigint(package, executable, tmp_path):
+    path = node_executable(package, executable)
+    assert path.parent.name == package and path.parent.parent.name == "lib"
+    with ManagedProcess([path], env=loopback_env(), log_dir=tmp_path) as proc:
+        assert proc.wait_for_output("parameters:", timeout=30), proc.output()
+        assert proc.alive(), proc.output()
+        rc = proc.stop(timeout=10)
+    out = proc.output()
+    assert rc == 0, f"exit code {rc} after SIGINT:\n{out}"
+    assert "Traceback" not in out, out

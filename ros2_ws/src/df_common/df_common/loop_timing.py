@@ -1,0 +1,53 @@
+"""When each part of the control loop runs, in sim time, so that the nodes over DDS (synchronous
+mode) and the one-process fast path compute exactly the same thing.
+
+Control ticks come every `control_dt` (the state the simulator or robot publishes). On every
+`mpc_every`-th tick the planner plans from that tick's state and the MPC solves from the same state
+against that plan. The driver at tick k applies the plan and forces of the latest MPC tick m with
+t_m <= t_k - latency: the forces' age is latency .. latency + MPC period, whatever the wall clock.
+Times are handled as integer nanoseconds so that ticks compare exactly.
+"""
+
+from dataclasses import dataclass
+
+
+def to_ns(t: float) -> int:
+    return int(round(t * 1e9))
+
+
+@dataclass(frozen=True)
+class LoopTiming:
+    control_dt: float = 0.002     # [s] state and leg-command period (500 Hz)
+    mpc_every: int = 4            # MPC (and plan) every N control ticks: 125 Hz at 2 ms
+    latency_ticks: int = 1        # forces are applied this many ticks after the state they used
+
+    def __post_init__(self):
+        if not self.control_dt > 0:
+            raise ValueError(f"control_dt must be > 0 s, got {self.control_dt}")
+        if int(self.mpc_every) != self.mpc_every or self.mpc_every < 1:
+            raise ValueError(f"mpc_every must be a positive integer, got {self.mpc_every}")
+        if int(self.latency_ticks) != self.latency_ticks or self.latency_ticks < 0:
+            raise ValueError(f"latency_ticks must be an integer >= 0, got {self.latency_ticks}")
+
+    @property
+    def tick_ns(self) -> int:
+        return to_ns(self.control_dt)
+
+    @property
+    def mpc_period(self) -> float:
+        return self.control_dt * self.mpc_every
+
+    def tick_index(self, t: float) -> int:
+        return int(round(to_ns(t) / self.tick_ns))
+
+    def is_mpc_tick(self, t: float) -> bool:
+        return self.tick_index(t) % self.mpc_every == 0
+
+    def mpc_tick_for(self, t: float):
+        """Time of the MPC tick whose plan and forces the driver applies at time t (None before
+        the first one is due)."""
+        k = self.tick_index(t) - self.latency_ticks
+        if k < 0:
+            return None
+        m = (k // self.mpc_every) * self.mpc_every
+        return m * self.tick_ns * 1e-9

@@ -1,0 +1,87 @@
+"""df_driver_bench: wall time of one LegController tick while walking (trot, FL and RR swinging
+with IK, FR and RL in stance with MPC forces, base moving at 0.4 m/s).
+
+    df_driver_bench --json            -> {"tick_ms": {"p50": ..., "p99": ..., "max": ...}, ...}
+"""
+
+import argparse
+import gc
+import json
+import sys
+import time
+
+import numpy as np
+
+from df_common.go2_model import load_pinocchio_model
+
+from df_driver.leg_controller import LegController
+from df_driver.parameters import DriverParameters
+from df_driver.scenarios import foot_positions_world, robot_state, trot_plan, weight_forces
+
+TICK = 0.002
+
+
+def run(ticks: int = 5000, warmup: int = 200) -> dict:
+    model = load_pinocchio_model()
+    ctrl = LegController(DriverParameters(stand_up_duration=0.1), model)
+    t = 0.0
+    while ctrl.status.mode != 3 or t < 0.12:        # stand up, then stand
+        ctrl.step(robot_state(model, t))
+        t += TICK
+    velocity = (0.4, 0.0, 0.0)
+    swing_time = 0.15
+    base0 = robot_state(model, t).position
+    samples = []
+    modes = []
+    swing_counts = []
+    plan = forces = None
+    cycle = int(round(swing_time / TICK))
+    gc.collect()
+    for i in range(warmup + ticks):
+        k = i % cycle
+        tk = t + i * TICK
+        pos = base0 + np.array(velocity) * (tk - t)
+        state = robot_state(model, tk, position=pos, linear_velocity=velocity,
+                            contact=(False, True, True, False))
+        if k == 0:   # a new swing of FL and RR from where the feet are
+            feet = foot_positions_world(model, state)
+            plan = trot_plan(tk, feet, swing_legs=(0, 3), swing_time=swing_time, step=(0.06, 0.0, 0.0))
+        if i % 5 == 0:   # MPC at 100 Hz
+            forces = weight_forces(model, tk, stance_legs=(1, 2))
+        if i % 10 == 0:   # planner at 50 Hz: a fresh stamp on the same swings
+            plan.t0 = tk
+        t0 = time.perf_counter()
+        cmd = ctrl.step(state, plan, forces)
+        dt = time.perf_counter() - t0
+        if i >= warmup:
+            samples.append(dt * 1e3)
+            modes.append(cmd.mode)
+            swing_counts.append(len(ctrl.status.swing_legs))
+    a = np.array(samples)
+    return {
+        "tick_ms": {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max())},
+        "ticks": int(ticks),
+        "walking_fraction": float(np.mean(np.array(modes) == 4)),
+        "mean_swing_legs": float(np.mean(swing_counts)),
+        "scenario": "trot, FL+RR swinging with IK, FR+RL stance with MPC forces, base 0.4 m/s",
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    ap.add_argument("--ticks", type=int, default=5000)
+    args = ap.parse_args(argv)
+    result = run(args.ticks)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        tm = result["tick_ms"]
+        print(f"LegController tick ({result['scenario']}), {result['ticks']} ticks: "
+              f"p50 {tm['p50']:.3f} ms, p99 {tm['p99']:.3f} ms, max {tm['max']:.3f} ms; "
+              f"walking {100 * result['walking_fraction']:.0f} % of ticks")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,514 @@
+"""The leg controller: one LegCommand per robot state, at the state rate (500 Hz).
+
+Walking, per leg (Quad-SDK's robot driver, design.md):
+- stance: tau = -J^T f + h_leg with f the MPC's ground force on the foot (world frame, forces[k] for
+  the solution's step k = floor((t - t_mpc) / dt), 0 when fresh). The ground pushes the foot with f,
+  so the leg must push the ground with -f: the joint torque that makes the foot exert a force F on
+  the environment is J^T F. h_leg are the leg rows of Pinocchio's nonlinear effects (gravity,
+  Coriolis) at the measured state. A low-gain joint PD holds the current configuration with the
+  joint velocity that keeps the foot still under the measured base motion.
+- swing: df_common.swing.swing_point in the world frame, taken relative to the measured base pose
+  and twist, to joint targets by closed-form IK; joint PD gains diag(J^T K J) equivalent to the
+  Cartesian gains; feed-forward h_leg + M_leg qdd_des (inverse dynamics of the leg).
+Everything commanded is clamped to the URDF's effort, velocity and position limits and is finite.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from df_common.conventions import NUM_JOINTS, NUM_LEGS
+from df_common.go2_model import load_pinocchio_model, standing_configuration
+from df_common.types import (MODE_DAMPING, MODE_NAMES, MODE_PASSIVE, MODE_SIT_DOWN, MODE_STAND,
+                             MODE_STAND_UP, MODE_WALK, LegCommand, MpcSolution, Plan, RobotState)
+
+from df_driver.leg_kinematics import go2_leg_kinematics, solve3
+from df_driver.modes import ModeRequests, PoseRamp, parse_mode
+from df_driver.parameters import DriverParameters
+from df_driver.swing_tracking import STANCE, PlanSwings, SwingTracker
+from df_driver.whole_body import WholeBodyModel
+
+LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
+
+
+@dataclass
+class DriverStatus:
+    mode: int                 # effective mode of the last command
+    requested: int            # requested mode
+    reason: str               # why the effective mode differs, or what it waits for; "" nominal
+    level: int                # LEVEL_OK / LEVEL_WARN / LEVEL_ERROR
+    plan_age: float           # [s] at the last tick, nan without a plan
+    forces_age: float         # [s]
+    swing_legs: tuple         # legs following a swing (or reaching down late) at the last tick
+
+    @property
+    def mode_name(self):
+        return MODE_NAMES.get(self.mode, str(self.mode))
+
+
+class LegController:
+    """LegController(params, model).step(state, plan, forces) -> LegCommand."""
+
+    def __init__(self, params: DriverParameters = None, model=None):
+        self.params = params if params is not None else DriverParameters()
+        p = self.params
+        model = model if model is not None else load_pinocchio_model()
+        self.body = WholeBodyModel(model)
+        self.legs = go2_leg_kinematics(model)
+        self.lower = self.body.lower
+        self.upper = self.body.upper
+        self.effort_limit = self.body.effort_limit
+        self.velocity_limit = self.body.velocity_limit
+        self._neg_velocity_limit = -self.velocity_limit
+        self._neg_effort_limit = -self.effort_limit
+        self.standing_pose = standing_configuration(model)[7:].copy()
+        lying = self.standing_pose.copy()
+        lying[1::3] = p.lying_thigh
+        lying[2::3] = p.lying_calf
+        for k, name in ((1, "lying_thigh"), (2, "lying_calf")):
+            lo, hi = self.lower[k::3].max(), self.upper[k::3].min()
+            if not lo <= lying[k] <= hi:
+                raise ValueError(f"{name} must be within the URDF limits of every leg [{lo:.4f}, {hi:.4f}], "
+                                 f"got {lying[k]}")
+        self.lying_pose = lying
+        self.stand_kp = np.tile(p.stand_kp, NUM_LEGS)
+        self.stand_kd = np.tile(p.stand_kd, NUM_LEGS)
+        self.stance_kp = np.tile(p.stance_kp, NUM_LEGS)
+        self.stance_kd = np.tile(p.stance_kd, NUM_LEGS)
+        self.damping_kd = np.full(NUM_JOINTS, p.damping_kd)
+        start = parse_mode(p.start_mode)
+        self.modes = ModeRequests(start, p.auto_walk)
+        self.swing = [SwingTracker(p.early_touchdown_phase, p.late_touchdown_rate,
+                                   p.late_touchdown_max_depth, p.use_foot_contacts) for _ in range(NUM_LEGS)]
+        self._ramp = None            # PoseRamp of stand-up, sit-down or the return to standing
+        self._ramp_kind = None
+        self._last_t = None
+        self._last_q = self.standing_pose.copy()
+        self._effective = MODE_PASSIVE
+        self._reason = ""
+        self._level = LEVEL_OK
+        self._plan_age = math.nan
+        self._forces_age = math.nan
+        self._swing_legs = ()
+        self._latched_fault = ""
+        self._checked_plan = None
+        self._checked_plan_problem = ""
+        self._walked_since_stand = False
+        self._forces_now = None
+        self._forces_checked = None
+        self._swings_of = None
+        self._forces_validated = None
+        self._forces_invalid = ""
+        self._swings = None
+
+    # --- public --------------------------------------------------------------------------------
+    def request_mode(self, name_or_int):
+        """(accepted, message). Takes effect at the next step()."""
+        ok, message = self.modes.request(name_or_int, self._effective)
+        if ok and self.modes.requested != MODE_DAMPING:
+            self._latched_fault = ""
+        return ok, message
+
+    @property
+    def status(self) -> DriverStatus:
+        return DriverStatus(self._effective, self.modes.requested, self._reason, self._level,
+                            self._plan_age, self._forces_age, self._swing_legs)
+
+    def step(self, state: RobotState, plan: Plan = None, forces: MpcSolution = None) -> LegCommand:
+        try:
+            cmd = self._step(state, plan, forces)
+        except Exception as e:  # a bug or malformed input must never leave the robot uncommanded
+            self.modes.request("damping", self._effective)
+            self._latched_fault = f"driver error ({type(e).__name__}: {e}): damping; request stand_up to recover"
+            cmd = self._damping_command(self._safe_time(state))
+            self._set_reason(self._latched_fault, LEVEL_ERROR)
+        if not _command_finite(cmd):
+            self.modes.request("damping", self._effective)
+            self._latched_fault = "non-finite command computed: damping; request stand_up to recover"
+            cmd = self._damping_command(self._safe_time(state))
+            self._set_reason(self._latched_fault, LEVEL_ERROR)
+        self._effective = cmd.mode
+        return cmd
+
+    # --- the tick --------------------------------------------------------------------------------
+    def _step(self, state, plan, forces):
+        problem = _state_problem(state)
+        if problem:
+            self.modes.request("damping", self._effective)
+            self._latched_fault = f"{problem}: damping; request stand_up to recover"
+            self._set_reason(self._latched_fault, LEVEL_ERROR)
+            return self._damping_command(self._safe_time(state))
+        t = float(state.t)
+        q = np.asarray(state.joint_positions, dtype=float)
+        if self._last_t is not None and t < self._last_t - 1e-9:
+            self._time_went_back(t)
+        self._last_t = t
+        self._last_q = np.clip(q, self.lower, self.upper)
+        self._plan_age = t - plan.t0 if plan is not None else math.nan
+        self._forces_age = t - forces.t if forces is not None else math.nan
+        self._swing_legs = ()
+
+        modes = self.modes
+        if modes.changed:
+            modes.changed = False
+            self._enter(modes.requested, t)
+        req = modes.requested
+        if req == MODE_PASSIVE:
+            self._set_reason(self._latched_fault, LEVEL_ERROR if self._latched_fault else LEVEL_OK)
+            return LegCommand(t=t, position=self._last_q.copy(), mode=MODE_PASSIVE)
+        if req == MODE_DAMPING:
+            self._set_reason(self._latched_fault, LEVEL_ERROR if self._latched_fault else LEVEL_OK)
+            return self._damping_command(t)
+        if req == MODE_STAND_UP:
+            self._ramp.restart_if_before(t)
+            if self._ramp.done(t):
+                modes.stand_up_completed()
+                req = modes.requested
+            else:
+                self._set_reason("", LEVEL_OK)
+                return self._pose_command(state, MODE_STAND_UP, forces, weight_share=None)
+        if req == MODE_SIT_DOWN:
+            self._ramp.restart_if_before(t)
+            self._set_reason("", LEVEL_OK)
+            s = self._ramp.progress(t)
+            return self._pose_command(state, MODE_SIT_DOWN, None, weight_share=1.0 - s)
+        if req == MODE_STAND:
+            self._set_reason("", LEVEL_OK)
+            return self._stand(state, forces)
+        # walk
+        problem = self._walk_problem(plan, forces, t)
+        if problem:
+            if self.params.stale_fallback == "damping" and self._walked_since_stand:
+                modes.request("damping", self._effective)
+                self._latched_fault = f"{problem}: damping; request stand_up to recover"
+                self._set_reason(self._latched_fault, LEVEL_ERROR)
+                return self._damping_command(t)
+            if self._effective == MODE_WALK or self._ramp is None:
+                # walking stopped: back to the standing pose from wherever the legs are
+                self._start_ramp(t, self.standing_pose, self.params.stand_transition_duration, "stand")
+            # waiting for the first plan after a walk request is normal; losing it while walking is not
+            level = LEVEL_WARN if self._walked_since_stand else LEVEL_OK
+            self._set_reason(f"{problem}: holding stand", level)
+            return self._stand(state, forces)
+        self._walked_since_stand = True
+        self._set_reason("", LEVEL_OK)
+        return self._walk(state, plan, forces)
+
+    def _enter(self, mode, t):
+        """Initialise a newly requested mode from the current pose."""
+        p = self.params
+        self._walked_since_stand = False
+        if mode == MODE_STAND_UP:
+            self._start_ramp(t, self.standing_pose, p.stand_up_duration, "stand_up",
+                             gain_start=p.ramp_initial_gain_fraction,
+                             gain_time=p.ramp_gain_fraction_of_duration * p.stand_up_duration)
+        elif mode == MODE_SIT_DOWN:
+            self._start_ramp(t, self.lying_pose, p.sit_down_duration, "sit_down")
+        elif mode in (MODE_STAND, MODE_WALK):
+            self._start_ramp(t, self.standing_pose, p.stand_transition_duration, "stand")
+        else:
+            self._ramp, self._ramp_kind = None, None
+        for s in self.swing:
+            s.reset()
+
+    def _start_ramp(self, t, goal, duration, kind, gain_start=1.0, gain_time=None):
+        self._ramp = PoseRamp(self._last_q, goal, t, duration, gain_start, gain_time)
+        self._ramp_kind = kind
+
+    def _time_went_back(self, t):
+        for s in self.swing:
+            s.reset()
+        if self._ramp is not None:
+            self._ramp.restart_if_before(t)
+
+    # --- commands --------------------------------------------------------------------------------
+    def _damping_command(self, t):
+        return LegCommand(t=t, position=self._last_q.copy(), kd=self.damping_kd.copy(), mode=MODE_DAMPING)
+
+    def _stand(self, state, forces):
+        return self._pose_command(state, MODE_STAND, forces, weight_share=1.0)
+
+    def _pose_command(self, state, mode, forces, weight_share):
+        """PD to the ramp's (or the standing pose's) targets, legs' h(q, v) and a weight
+        feed-forward: the MPC's forces when fresh, else the body weight spread over the feet."""
+        t = state.t
+        if self._ramp is not None:
+            position, velocity, g = self._ramp.sample(t)
+        else:
+            position, velocity, g = self.standing_pose.copy(), np.zeros(NUM_JOINTS), 1.0
+        if weight_share is None:
+            weight_share = g
+        body = self.body
+        body.update(state, need_feet=True)
+        torque = np.array(body.leg_torques())
+        f = self._fresh_forces(forces, t) if mode == MODE_STAND else None
+        if f is not None:
+            for leg in range(NUM_LEGS):
+                i = 3 * leg
+                torque[i:i + 3] -= body.leg_jacobian(leg).T @ f[leg]
+        elif self.params.stand_weight_feedforward and weight_share > 0.0:
+            fz = self._weight_distribution() * weight_share
+            for leg in range(NUM_LEGS):
+                i = 3 * leg
+                torque[i:i + 3] -= body.leg_jacobian(leg)[2] * fz[leg]
+        kp = self.stand_kp * g
+        return self._finish(LegCommand(t=t, position=position, velocity=velocity, kp=kp,
+                                       kd=self.stand_kd.copy(), torque=torque, mode=mode))
+
+    def _weight_distribution(self):
+        """Vertical foot forces carrying m g with no moment about the CoM (least norm, >= 0)."""
+        body = self.body
+        d = body.foot_positions[:, :2] - body.com[:2]
+        A = np.vstack([np.ones(NUM_LEGS), d[:, 0], d[:, 1]])
+        b = np.array([body.total_mass * body.gravity, 0.0, 0.0])
+        try:
+            fz = A.T @ np.linalg.solve(A @ A.T, b)
+        except np.linalg.LinAlgError:
+            fz = np.full(NUM_LEGS, b[0] / NUM_LEGS)
+        fz = np.clip(fz, 0.0, None)
+        total = fz.sum()
+        if not total > 0.0 or not np.all(np.isfinite(fz)):
+            return np.full(NUM_LEGS, b[0] / NUM_LEGS)
+        return fz * (b[0] / total)
+
+    def _walk(self, state, plan, forces):
+        p = self.params
+        t = state.t
+        body = self.body
+        body.update(state)
+        f_now = self._fresh_forces(forces, t)
+        f_now = f_now.tolist() if f_now is not None else None
+        q = state.joint_positions.tolist()
+        contact = state.foot_contact.tolist()
+        position = list(q)
+        velocity = [0.0] * NUM_JOINTS
+        accel = [0.0] * NUM_JOINTS
+        kp = list(self.params.stance_kp) * NUM_LEGS
+        kd = list(self.params.stance_kd) * NUM_LEGS
+        force_torque = [0.0] * NUM_JOINTS
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = body.rotation
+        bx, by, bz = state.position.tolist()
+        vx, vy, vz = state.linear_velocity.tolist()
+        wx, wy, wz = state.angular_velocity.tolist()
+        lam = p.velocity_damping
+        skp, skd = p.swing_cartesian_kp, p.swing_cartesian_kd
+        kp_max, kd_max = p.swing_joint_kp_max, p.swing_joint_kd_max
+        inertial = p.swing_inertial_feedforward
+        swings = self._plan_swings(plan)
+        swing_legs = []
+        stance_legs = []
+        unreachable = []
+        for leg in range(NUM_LEGS):
+            i = 3 * leg
+            tracker = self.swing[leg]
+            phase = tracker.phase(swings, leg, t, bool(contact[leg]))
+            J = body.leg_jacobians[leg]          # world frame, rows x y z, columns hip thigh calf
+            kin = self.legs[leg]
+            q_leg = q[i:i + 3]
+            if phase == STANCE:
+                stance_legs.append(leg)
+                (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = J
+                if f_now is not None:
+                    f0, f1, f2 = f_now[leg]
+                    # tau = -J^T f: the leg pushes the ground with -f
+                    force_torque[i] = -(j00 * f0 + j10 * f1 + j20 * f2)
+                    force_torque[i + 1] = -(j01 * f0 + j11 * f1 + j21 * f2)
+                    force_torque[i + 2] = -(j02 * f0 + j12 * f1 + j22 * f2)
+                # joint velocity that keeps the foot still while the base moves
+                vbx, vby, vbz = body.foot_velocity_from_base(leg)
+                velocity[i:i + 3] = solve3(J, (-vbx, -vby, -vbz), lam)
+                continue
+            swing_legs.append(leg)
+            (px, py, pz), (ux, uy, uz), acc = tracker.target(phase, t)
+            # target relative to the measured base: position and velocity in the base frame
+            rx, ry, rz = px - bx, py - by, pz - bz
+            dx = ux - vx - (wy * rz - wz * ry)
+            dy = uy - vy - (wz * rx - wx * rz)
+            dz = uz - vz - (wx * ry - wy * rx)
+            p_b = (r00 * rx + r10 * ry + r20 * rz, r01 * rx + r11 * ry + r21 * rz, r02 * rx + r12 * ry + r22 * rz)
+            v_b = (r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz)
+            q_des, ok = kin.inverse(p_b, q_leg)
+            if not ok:
+                unreachable.append(leg)
+            _, Jd = kin.foot_position_and_jacobian(q_des)
+            position[i:i + 3] = q_des
+            velocity[i:i + 3] = solve3(Jd, v_b, lam)
+            # joint gains equivalent to the Cartesian ones: diag(J^T K J) = K |column|^2
+            (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = J
+            n0 = j00 * j00 + j10 * j10 + j20 * j20
+            n1 = j01 * j01 + j11 * j11 + j21 * j21
+            n2 = j02 * j02 + j12 * j12 + j22 * j22
+            kp[i:i + 3] = (min(skp * n0, kp_max), min(skp * n1, kp_max), min(skp * n2, kp_max))
+            kd[i:i + 3] = (min(skd * n0, kd_max), min(skd * n1, kd_max), min(skd * n2, kd_max))
+            if inertial and acc is not None:
+                ax, ay, az = acc
+                a_b = (r00 * ax + r10 * ay + r20 * az, r01 * ax + r11 * ay + r21 * az, r02 * ax + r12 * ay + r22 * az)
+                accel[i:i + 3] = solve3(Jd, a_b, lam)
+        # inverse dynamics: swing legs M qdd_des + h, stance legs h (qdd 0), then -J^T f on stance legs
+        torque = body.leg_torques(accel)
+        if p.stance_nonlinear_effects:
+            for leg in stance_legs:
+                i = 3 * leg
+                torque[i] += force_torque[i]
+                torque[i + 1] += force_torque[i + 1]
+                torque[i + 2] += force_torque[i + 2]
+        else:
+            for leg in stance_legs:
+                i = 3 * leg
+                torque[i:i + 3] = force_torque[i:i + 3]
+        self._swing_legs = tuple(swing_legs)
+        if unreachable:
+            names = ", ".join(self.legs[k].geometry.name for k in sorted(unreachable))
+            self._set_reason(f"swing target out of reach for {names}: clamped to the reach and limits",
+                             LEVEL_WARN)
+        return self._finish(LegCommand(t=t, position=np.array(position), velocity=np.array(velocity),
+                                       kp=np.array(kp), kd=np.array(kd), torque=np.array(torque), mode=MODE_WALK))
+
+    def _plan_swings(self, plan):
+        """The plan's swing data as plain values, converted once per plan."""
+        if self._swings_of is not plan:
+            self._swings_of = plan
+            self._swings = PlanSwings.from_plan(plan)
+        return self._swings
+
+    def _finish(self, cmd):
+        """Clamp to the URDF limits."""
+        mx, mn = np.maximum, np.minimum
+        mn(mx(cmd.position, self.lower, out=cmd.position), self.upper, out=cmd.position)
+        mn(mx(cmd.velocity, self._neg_velocity_limit, out=cmd.velocity), self.velocity_limit, out=cmd.velocity)
+        mn(mx(cmd.torque, self._neg_effort_limit, out=cmd.torque), self.effort_limit, out=cmd.torque)
+        return cmd
+
+    # --- inputs ----------------------------------------------------------------------------------
+    def _fresh_forces(self, forces, t):
+        """The (4, 3) forces to apply now, or None when absent, stale or malformed (checked once
+        per tick)."""
+        checked = self._forces_checked
+        if checked is None or checked[0] is not forces or checked[1] != t:
+            self._forces_problem(forces, t)
+        return self._forces_now
+
+    def _forces_problem(self, forces, t):
+        self._forces_now = None
+        self._forces_checked = (forces, t)
+        p = self.params
+        if forces is None:
+            return "no MPC forces yet"
+        age = t - forces.t
+        if not math.isfinite(age):
+            return "MPC forces stamp non-finite"
+        if age > p.forces_max_age:
+            return f"MPC forces are {age:.2f} s old (max {p.forces_max_age:.2f})"
+        if age < -p.future_tolerance:
+            return f"MPC forces are stamped {-age:.3f} s in the future"
+        if forces is not self._forces_validated:      # shape and finiteness once per solution
+            self._forces_validated = forces
+            self._forces_invalid = _forces_malformed(forces)
+        if self._forces_invalid:
+            return self._forces_invalid
+        fa = forces.forces
+        k = 0
+        if forces.dt > 0:
+            k = min(max(int(math.floor(age / forces.dt)), 0), fa.shape[0] - 1)
+        self._forces_now = fa[k]
+        return ""
+
+    def _walk_problem(self, plan, forces, t):
+        p = self.params
+        if plan is None:
+            return "no plan yet"
+        if not plan.valid:
+            return f"plan not valid ({plan.status or 'no reason given'})"
+        age = t - plan.t0
+        if not math.isfinite(age):
+            return "plan stamp non-finite"
+        if age > p.plan_max_age:
+            return f"plan is {age:.2f} s old (max {p.plan_max_age:.2f})"
+        if age < -p.future_tolerance:
+            return f"plan is stamped {-age:.3f} s in the future"
+        if plan is not self._checked_plan:
+            self._checked_plan = plan
+            self._checked_plan_problem = _plan_problem(plan)
+        if self._checked_plan_problem:
+            return self._checked_plan_problem
+        return self._forces_problem(forces, t)
+
+    def _set_reason(self, reason, level):
+        if reason != self._reason or level != self._level:
+            self._reason, self._level = reason, level
+
+    def _safe_time(self, state):
+        t = getattr(state, "t", None)
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            t = math.nan
+        if math.isfinite(t):
+            return t
+        return self._last_t if self._last_t is not None else 0.0
+
+
+def _command_finite(cmd) -> bool:
+    # a NaN or inf anywhere makes the dot product non-finite (commands are far below overflow)
+    x = np.concatenate((cmd.position, cmd.velocity, cmd.kp, cmd.kd, cmd.torque))
+    return math.isfinite(float(x @ x)) and math.isfinite(cmd.t)
+
+
+def _state_problem(state) -> str:
+    if state is None:
+        return "no robot state"
+    try:
+        arrays = (state.position, state.quaternion, state.linear_velocity, state.angular_velocity,
+                  state.joint_positions, state.joint_velocities)
+        for a, shape in zip(arrays, _STATE_SHAPES):
+            if not isinstance(a, np.ndarray) or a.shape != shape:
+                return f"robot state malformed (an array of shape {np.shape(a)}, expected {shape})"
+        if not math.isfinite(state.t):
+            return "non-finite robot state (time)"
+        x = np.concatenate(arrays)
+        if not math.isfinite(float(x @ x)):   # any NaN or inf (or an absurd 1e154) shows here
+            return "non-finite robot state"
+        if float(state.quaternion @ state.quaternion) < 1e-6:
+            return "robot state quaternion is zero"
+        fc = state.foot_contact
+        if not isinstance(fc, np.ndarray) or fc.shape != (NUM_LEGS,):
+            return f"foot contacts malformed (shape {np.shape(fc)}, expected (4,))"
+    except (TypeError, ValueError, AttributeError) as e:
+        return f"robot state malformed ({e})"
+    return ""
+
+
+_STATE_SHAPES = ((3,), (4,), (3,), (3,), (NUM_JOINTS,), (NUM_JOINTS,))
+
+
+def _forces_malformed(forces) -> str:
+    fa = forces.forces
+    if not isinstance(fa, np.ndarray) or fa.ndim != 3 or fa.shape[1:] != (NUM_LEGS, 3) or fa.shape[0] < 1:
+        return f"MPC forces malformed (shape {np.shape(fa)}, expected (N, 4, 3))"
+    if not np.isfinite(fa).all():
+        return "MPC forces non-finite"
+    try:
+        dt = float(forces.dt)
+    except (TypeError, ValueError):
+        return "MPC forces malformed (dt is not a number)"
+    if not math.isfinite(dt):
+        return "MPC forces malformed (dt non-finite)"
+    return ""
+
+
+def _plan_problem(plan) -> str:
+    """Shape and finiteness of the plan's swing data (checked once per plan)."""
+    try:
+        for name, shape in (("liftoff_time", (NUM_LEGS,)), ("touchdown_time", (NUM_LEGS,)),
+                            ("liftoff_position", (NUM_LEGS, 3)), ("foothold", (NUM_LEGS, 3))):
+            a = getattr(plan, name)
+            if np.shape(a) != shape:
+                return f"plan malformed ({name} has shape {np.shape(a)}, expected {shape})"
+            if not np.all(np.isfinite(a)):
+                return f"plan has non-finite {name}"
+        if not math.isfinite(float(plan.swing_apex_height)):
+            return "plan has non-finite swing_apex_height"
+    except (TypeError, ValueError, AttributeError) as e:
+        return f"plan malformed ({e})"
+    return ""

@@ -1,0 +1,151 @@
+"""Driver modes (df_common.types MODE_*), which requests each mode accepts, and the pose ramps of
+stand-up, sit-down and the return to standing.
+
+Requests and what they do:
+- passive, damping: always accepted, effective at the next tick (the stop).
+- stand_up: from passive, damping, sit_down; ramps from whatever pose the robot is in to the SRDF
+  standing pose, then stands (or walks, with auto_walk). Standing already: accepted, no change.
+- stand: from stand_up (stay standing after it, cancels auto-walk), stand, walk (stop walking).
+- walk: from stand, walk; from stand_up it is queued until the stand-up completes.
+- sit_down: from any mode but passive; ramps to the lying pose and holds it.
+"""
+
+
+import numpy as np
+
+from df_common.types import (MODE_DAMPING, MODE_NAMES, MODE_PASSIVE, MODE_SIT_DOWN, MODE_STAND,
+                             MODE_STAND_UP, MODE_WALK)
+
+MODE_BY_NAME = {name: code for code, name in MODE_NAMES.items()}
+
+
+def parse_mode(name_or_int):
+    """MODE_* code of a mode name ("walk") or code (4); None if it is neither."""
+    if isinstance(name_or_int, str):
+        return MODE_BY_NAME.get(name_or_int.strip().lower())
+    if isinstance(name_or_int, (int, np.integer)) and not isinstance(name_or_int, bool):
+        return int(name_or_int) if int(name_or_int) in MODE_NAMES else None
+    return None
+
+
+def smooth_ramp(s):
+    """Quintic time scaling 10 s^3 - 15 s^4 + 6 s^5 and its derivative on s in [0, 1]: starts and
+    ends with zero velocity and acceleration, so a ramp from the current pose is continuous."""
+    if s <= 0.0:
+        return 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2
+
+
+class PoseRamp:
+    """Joint targets moving from a start pose to a goal pose over a duration, with gains rising
+    from a fraction of the full gains (reached at gain_time)."""
+
+    def __init__(self, start, goal, t_start, duration, gain_start=1.0, gain_time=None):
+        self.start = np.array(start, dtype=float)
+        self.goal = np.array(goal, dtype=float)
+        self.t_start = float(t_start)
+        self.duration = float(duration)
+        self.gain_start = float(gain_start)
+        self.gain_time = float(gain_time) if gain_time is not None else self.duration
+
+    def restart_if_before(self, t):
+        """Sim time went backwards (a reset): start the ramp again from now."""
+        if t < self.t_start:
+            self.t_start = float(t)
+
+    def progress(self, t):
+        return min(max((t - self.t_start) / self.duration, 0.0), 1.0)
+
+    def done(self, t):
+        return t - self.t_start >= self.duration
+
+    def sample(self, t):
+        """Position target, velocity target and gain fraction at time t."""
+        s = self.progress(t)
+        h, dh = smooth_ramp(s)
+        delta = self.goal - self.start
+        position = self.start + delta * h
+        velocity = delta * (dh / self.duration)
+        if self.gain_time <= 0.0:
+            g = 1.0
+        else:
+            g = self.gain_start + (1.0 - self.gain_start) * min(max((t - self.t_start) / self.gain_time, 0.0), 1.0)
+        return position, velocity, g
+
+
+class ModeRequests:
+    """The requested mode and its transitions; the controller decides the effective mode per tick
+    (a walk request becomes a stand while plan or forces are stale)."""
+
+    def __init__(self, start_mode: int, auto_walk: bool):
+        self.requested = start_mode
+        self.walk_after_stand_up = auto_walk and start_mode == MODE_STAND_UP
+        self.auto_walk = auto_walk
+        self.changed = True          # the controller (re)initialises the mode's ramp when set
+
+    def request(self, name_or_int, current_effective: int):
+        code = parse_mode(name_or_int)
+        if code is None:
+            names = ", ".join(MODE_NAMES[c] for c in sorted(MODE_NAMES))
+            return False, f"unknown mode {name_or_int!r}: choose one of {names}"
+        name = MODE_NAMES[code]
+        req = self.requested
+        if code in (MODE_PASSIVE, MODE_DAMPING):
+            self._set(code)
+            self.walk_after_stand_up = False
+            return True, f"{name}: effective at the next tick"
+        if code == MODE_STAND_UP:
+            if req in (MODE_STAND, MODE_WALK):
+                return True, "already standing"
+            if req == MODE_STAND_UP:
+                return True, "standing up already"
+            self._set(code)
+            self.walk_after_stand_up = False
+            return True, "standing up from the current pose"
+        if code == MODE_STAND:
+            if req == MODE_STAND_UP:
+                self.walk_after_stand_up = False
+                return True, "standing up; will stand (not walk) when done"
+            if req == MODE_STAND:
+                return True, "standing already"
+            if req == MODE_WALK:
+                self._set(code)
+                return True, "stopping: back to the standing pose"
+            return False, f"cannot stand from {MODE_NAMES[req]}: request stand_up first"
+        if code == MODE_WALK:
+            if req == MODE_STAND_UP:
+                self.walk_after_stand_up = True
+                return True, "walking once the stand-up completes"
+            if req in (MODE_STAND, MODE_WALK):
+                if req == MODE_STAND:
+                    self._set(code)
+                return True, "walking when plan and forces are fresh"
+            return False, f"cannot walk from {MODE_NAMES[req]}: request stand_up first"
+        if code == MODE_SIT_DOWN:
+            if req == MODE_PASSIVE:
+                return False, "cannot sit down from passive (no gains): request damping or stand_up first"
+            if req == MODE_SIT_DOWN:
+                return True, "sitting down already"
+            self._set(code)
+            self.walk_after_stand_up = False
+            return True, "sitting down from the current pose"
+        return False, f"mode {name} cannot be requested"   # pragma: no cover
+
+    def stand_up_completed(self):
+        self._set(MODE_WALK if self.walk_after_stand_up else MODE_STAND)
+        self.walk_after_stand_up = False
+        # standing after a stand-up continues the stand-up's targets: no new ramp
+        self.changed = False
+
+    def _set(self, code):
+        if code != self.requested:
+            self.changed = True
+        self.requested = code
+
+
+def finite_all(*arrays):
+    return all(np.all(np.isfinite(a)) for a in arrays)
+
+

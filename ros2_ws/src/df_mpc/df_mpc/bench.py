@@ -1,0 +1,178 @@
+"""df_mpc_bench: time and accuracy of the MPC on a rolling-horizon sequence of problems.
+
+The problems come from a rigid-body closed loop (RigidBodySim + SimplePlanner + the MPC under
+test) walking at 0.4 m/s with a trot (d = 0.5) and a walk (d = 0.75), swing time 0.15 s, under
+random body pushes, so that friction or force bounds are active in a good share of them. Every
+recorded problem (state, plan) is then solved again, in the same order, by a second MPC with tight
+OSQP tolerances, and the applied forces u0 are compared.
+
+    df_mpc_bench                         # horizons 10, 16, 20: a table
+    df_mpc_bench --horizon 16 --json     # one JSON object
+    df_mpc_bench --set osqp_eps_abs=1e-4 --set osqp_eps_rel=1e-4   # any MpcParameters field
+"""
+
+import argparse
+import gc
+import json
+import sys
+
+import numpy as np
+
+from df_common.gait import make_gait
+from df_mpc.centroidal_model import body_model_from_urdf
+from df_mpc.closed_loop import ClosedLoop, SimplePlanner
+from df_mpc.mpc import CentroidalMpc
+from df_mpc.parameters import MpcParameters
+from df_mpc.rigid_body_sim import Push, RigidBodySim
+
+GAITS = (("trot", 0.5), ("walk", 0.75))
+SPEED = 0.4
+SWING_TIME = 0.15
+TIGHT = dict(osqp_eps_abs=1e-9, osqp_eps_rel=1e-9, osqp_max_iter=1_000_000, max_solve_ms=1000.0,
+             accept_inaccurate=False, osqp_check_termination=25)
+
+
+def random_pushes(rng, duration, t0=0.5):
+    """Pushes of 20-60 N for 0.05-0.2 s every 0.3-0.8 s, mostly sideways."""
+    pushes, t = [], t0
+    while t < duration:
+        heading = rng.choice([np.pi / 2, -np.pi / 2]) + rng.uniform(-0.6, 0.6)
+        magnitude = rng.uniform(20.0, 60.0)
+        length = rng.uniform(0.05, 0.2)
+        pushes.append(Push(t, length, magnitude * np.array([np.cos(heading), np.sin(heading), 0.0])))
+        t += length + rng.uniform(0.3, 0.8)
+    return pushes
+
+
+def record_problems(params: MpcParameters, body, iterations: int, rate_hz: float, seed: int):
+    """Run the closed loop; return the MPC problems it posed and the solutions it got."""
+    rng = np.random.default_rng(seed)
+    problems, solutions, falls = [], [], 0
+    mpc = CentroidalMpc(params, body)
+    per_gait = iterations // len(GAITS)
+    for name, duty in GAITS:
+        gait = make_gait(name, duty, SWING_TIME)
+        done = 0
+        while done < per_gait:
+            planner = SimplePlanner(body, gait, params.horizon, params.dt, speed=SPEED)
+            sim = RigidBodySim(body)
+            sim.reset([0.0, 0.0, planner.height])
+            loop = ClosedLoop(mpc, planner, sim, rate_hz)
+            mpc.reset()
+            duration = (per_gait - done) / rate_hz
+            pushes = random_pushes(rng, duration)
+
+            def keep(state, plan, sol):
+                problems.append((state, plan))
+                solutions.append(sol)
+
+            steps = int(round(duration * rate_hz))
+            for _ in range(steps):
+                loop.run(1.0 / rate_hz, pushes=pushes, on_solve=keep)
+                done += 1
+                if abs(sim.rpy[0]) > 0.6 or abs(sim.rpy[1]) > 0.6 or abs(sim.base_position[2] - planner.height) > 0.12:
+                    falls += 1       # toppled by a push: start that gait again
+                    break
+    return problems, solutions, mpc.fallback_count, falls
+
+
+def _percentiles(values):
+    v = np.asarray(values, dtype=float)
+    return {"p50": float(np.percentile(v, 50)), "p95": float(np.percentile(v, 95)),
+            "p99": float(np.percentile(v, 99)), "max": float(v.max())}
+
+
+def active_constraints(forces, contact, params, tol=0.01):
+    """Steps (N,) where a stance foot is on its friction pyramid or a normal-force bound (tol N)."""
+    fz = forces[:, :, 2]
+    on_bound = (np.abs(fz - params.f_min) < tol) | (np.abs(fz - params.f_max) < tol) \
+        | (np.abs(np.abs(forces[:, :, 0]) - params.mu * fz) < tol) \
+        | (np.abs(np.abs(forces[:, :, 1]) - params.mu * fz) < tol)
+    return np.any(on_bound & contact, axis=1)
+
+
+def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 100.0, seed: int = 1,
+                  overrides: dict = None, body=None) -> dict:
+    body = body if body is not None else body_model_from_urdf()
+    params = MpcParameters(**{**dict(horizon=horizon), **(overrides or {})})
+    gc.collect()
+    problems, solutions, fallbacks, falls = record_problems(params, body, iterations, rate_hz, seed)
+    tight = CentroidalMpc(MpcParameters(**{**params.__dict__, **TIGHT}), body)
+    errors, active, active_u0, tight_iters = [], 0, 0, []
+    for (state, plan), sol in zip(problems, solutions):
+        if not plan.t0 <= state.t:      # (never: plans are made at the state's time)
+            continue
+        if state.t == 0.0:
+            tight.reset()
+        ref = tight.solve(state, plan)
+        tight_iters.append(ref.iterations)
+        contact = tight.linearize(state, plan).contact
+        errors.append(float(np.max(np.linalg.norm(sol.forces[0] - ref.forces[0], axis=1))))
+        steps = active_constraints(ref.forces, contact, params)
+        active += bool(steps.any())
+        active_u0 += bool(steps[0])
+    return {
+        "horizon": horizon,
+        "problems": len(problems),
+        "total_ms": _percentiles([s.total_time_ms for s in solutions]),
+        "solve_ms": _percentiles([s.solve_time_ms for s in solutions]),
+        "iterations": _percentiles([s.iterations for s in solutions]),
+        "u0_error_N": {"p50": float(np.percentile(errors, 50)), "p99": float(np.percentile(errors, 99)),
+                       "max": float(np.max(errors))},
+        "active_fraction": active / len(problems),
+        "active_u0_fraction": active_u0 / len(problems),
+        "fallbacks": int(fallbacks),
+        "falls": int(falls),
+        "tight_iterations_p50": float(np.percentile(tight_iters, 50)),
+        "parameters": {k: v for k, v in params.__dict__.items() if k.startswith("osqp") or k in ("max_solve_ms",)}
+        | ({"overrides": overrides} if overrides else {}),
+    }
+
+
+def _parse_overrides(items):
+    out = {}
+    names = MpcParameters.__dataclass_fields__
+    for item in items or []:
+        key, _, text = item.partition("=")
+        if key not in names or not text:
+            raise SystemExit(f"--set {item!r}: expected NAME=VALUE with NAME one of {sorted(names)}")
+        value = json.loads(text) if text not in ("true", "false") else text == "true"
+        out[key] = tuple(value) if isinstance(value, list) else value
+    return out
+
+
+def _row(r):
+    t, s, e = r["total_ms"], r["solve_ms"], r["u0_error_N"]
+    return (f"{r['horizon']:>3} {r['problems']:>5}  {t['p50']:6.2f} {t['p95']:6.2f} {t['p99']:6.2f} {t['max']:6.2f}"
+            f"  {s['p50']:6.2f} {s['p99']:6.2f}  {r['iterations']['p50']:5.0f} {r['iterations']['p99']:5.0f}"
+            f"  {e['p99']:6.3f} {e['max']:6.3f}  {r['active_fraction']:5.2f} {r['fallbacks']:4d}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--horizon", type=int, help="one horizon (default: 10, 16 and 20)")
+    parser.add_argument("--json", action="store_true", help="one JSON object per horizon")
+    parser.add_argument("--iterations", type=int, default=600, help="MPC problems per horizon (default 600)")
+    parser.add_argument("--rate", type=float, default=100.0, help="MPC rate of the closed loop [Hz]")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--set", action="append", metavar="NAME=VALUE", help="override an MpcParameters field")
+    args = parser.parse_args(argv)
+    overrides = _parse_overrides(args.set)
+    try:
+        MpcParameters(**overrides)
+    except ValueError as e:
+        raise SystemExit(f"--set: {e}")
+    horizons = [args.horizon] if args.horizon else [10, 16, 20]
+    body = body_model_from_urdf()
+    if not args.json:
+        print("  N  runs   total ms: p50    p95    p99    max   solve: p50    p99  iters: p50  p99"
+              "  u0 err N: p99   max  active fallbacks")
+    for n in horizons:
+        r = bench_horizon(n, args.iterations, args.rate, args.seed, overrides, body)
+        print(json.dumps(r) if args.json else _row(r))
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,170 @@
+"""Which leg is in stance when, over time, across gait changes.
+
+The phase arithmetic is df_common.gait's (phi = (t - t_origin) / T mod 1, leg i in stance while
+(phi - o_i) mod 1 < d); this module adds what the planner needs around it:
+
+- a `stand` gait (every leg in stance, d = 1 in the same formula) for start-up and for an idle
+  twist;
+- a phase origin per gait segment: a requested change of gait, duty factor or swing time takes
+  effect at the current segment's next cycle boundary (phi = 0), where the new segment starts with
+  phi = 0. The gait phase phi is therefore continuous, and for a change of duty factor or swing
+  time within one gait every leg's phase (phi - o_i) mod 1 is continuous as well. With design.md's
+  presets every foot is on the ground at a cycle boundary in either gait, so a trot <-> walk change
+  there moves no foot. Leaving `stand` has no boundary to wait for: the gait starts at once, at
+  phi = 0;
+- the contact schedule over a horizon (a step counts as stance when the leg is in stance at the
+  step's midpoint, t0 + (k + 0.5) dt);
+- each leg's swings: lift-off at (phi - o_i) mod 1 = d, touchdown one swing time later.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from df_common.conventions import NUM_LEGS
+from df_common.gait import leg_phases, make_gait
+from df_common.types import GaitParameters
+
+from df_planner.parameters import STAND
+
+_EPS = 1e-9
+
+
+def stand_gait(swing_time: float = 0.15) -> GaitParameters:
+    """All four legs in stance: d = 1 makes (phi - o_i) mod 1 < d always true. The period is a
+    nominal 1 s so that consumers never divide by zero."""
+    return GaitParameters(STAND, 1.0, 1.0, float(swing_time), np.zeros(NUM_LEGS))
+
+
+def make_any_gait(name: str, duty_factor: float, swing_time: float) -> GaitParameters:
+    """A df_common.gait preset, or `stand`; raises GaitError (a ValueError) with the reason."""
+    if name == STAND:
+        return stand_gait(swing_time)
+    return make_gait(name, duty_factor, swing_time)
+
+
+def same_gait(a: GaitParameters, b: GaitParameters) -> bool:
+    return (a.name == b.name and abs(a.duty_factor - b.duty_factor) < 1e-12
+            and abs(a.swing_time - b.swing_time) < 1e-12)
+
+
+@dataclass
+class Segment:
+    gait: GaitParameters
+    start: float                 # phase origin and first instant of the segment [s]
+    end: float = math.inf        # start of the next segment [s]
+
+    @property
+    def standing(self) -> bool:
+        return self.gait.name == STAND
+
+
+@dataclass(frozen=True)
+class Swing:
+    leg: int
+    liftoff: float
+    touchdown: float
+    stance_after: float          # the stance duration that follows it (d T of its gait) [s]
+
+
+class GaitSchedule:
+    """Current gait segment plus at most one pending change at its next cycle boundary."""
+
+    def __init__(self, initial: GaitParameters = None, t: float = 0.0):
+        self.current = Segment(initial if initial is not None else stand_gait(), float(t))
+        self.pending = None
+
+    # ----- changes ---------------------------------------------------------------------------
+    def next_boundary(self, t: float) -> float:
+        """First cycle boundary of the current segment at or after t (t itself when standing)."""
+        seg = self.current
+        if seg.standing:
+            return t
+        cycles = (t - seg.start) / seg.gait.period
+        n = math.ceil(cycles - _EPS)
+        return seg.start + max(n, 0) * seg.gait.period
+
+    def request(self, gait: GaitParameters, t: float) -> None:
+        """Ask for `gait` from the next cycle boundary at or after t. A request equal to the
+        current gait cancels a pending change; a new request replaces the pending one."""
+        if same_gait(gait, self.current.gait):
+            self.pending = None
+            self.current.end = math.inf
+            return
+        if self.pending is not None and same_gait(gait, self.pending.gait):
+            return
+        t_switch = self.next_boundary(t)
+        if self.pending is not None:
+            t_switch = self.pending.start
+        self.pending = Segment(gait, t_switch)
+        self.current.end = t_switch
+
+    def advance(self, t: float) -> bool:
+        """Make the pending gait current once t reaches its start; True when it did."""
+        if self.pending is not None and t >= self.pending.start - _EPS:
+            self.current, self.pending = self.pending, None
+            return True
+        return False
+
+    def segments(self):
+        return [self.current] + ([self.pending] if self.pending is not None else [])
+
+    def segment_at(self, t: float) -> Segment:
+        if self.pending is not None and t >= self.pending.start:
+            return self.pending
+        return self.current
+
+    # ----- queries -----------------------------------------------------------------------------
+    def gait_phase(self, t: float) -> float:
+        seg = self.segment_at(t)
+        return 0.0 if seg.standing else float(((t - seg.start) / seg.gait.period) % 1.0)
+
+    def in_stance(self, times) -> np.ndarray:
+        """(len(times), 4) bool: df_common.gait's stance rule in the segment holding each time."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        cur = self.current
+        if self.pending is None or times.max() < self.pending.start:      # one segment: fast path
+            if cur.standing:
+                return np.ones((times.size, NUM_LEGS), dtype=bool)
+            return leg_phases(cur.gait, times.reshape(-1, 1), cur.start) < cur.gait.duty_factor
+        out = np.ones((times.size, NUM_LEGS), dtype=bool)
+        for seg in self.segments():
+            sel = (times >= seg.start) & (times < seg.end)
+            if seg is self.current:
+                sel |= times < seg.start      # before the origin: extend the current gait back
+            if seg.standing or not sel.any():
+                continue
+            phases = leg_phases(seg.gait, times[sel][:, None], seg.start)
+            out[sel] = phases < seg.gait.duty_factor
+        return out
+
+    def contact(self, t0: float, dt: float, horizon: int) -> np.ndarray:
+        """(N, 4) bool: stance at each step's midpoint t0 + (k + 0.5) dt."""
+        return self.in_stance(t0 + (np.arange(horizon) + 0.5) * dt)
+
+    def swings(self, leg: int, t: float, t_end: float):
+        """The leg's swing in progress at t (or its next one, however far), then every further
+        swing that lifts off before t_end. Empty when the leg never lifts off again (standing)."""
+        out = []
+        for seg in self.segments():
+            if seg.standing:
+                continue
+            g = seg.gait
+            T, d, o = g.period, g.duty_factor, float(g.phase_offsets[leg])
+            # Lift-offs at seg.start + (o + d + n) T.
+            n = math.floor((max(t, seg.start) - seg.start) / T - o - d) - 1
+            while True:
+                lo = seg.start + (o + d + n) * T
+                n += 1
+                if lo < seg.start - _EPS:
+                    continue
+                if lo >= seg.end - _EPS:
+                    break
+                td = min(lo + (1.0 - d) * T, seg.end) if lo < seg.end else lo
+                if td <= t + _EPS:
+                    continue
+                if out and lo >= t_end:
+                    return out
+                out.append(Swing(leg, lo, td, d * T))
+        return out

@@ -1,0 +1,141 @@
+"""Tunables of the footstep planner and of its node, with their allowed ranges.
+
+The defaults are mirrored in config/df_planner.yaml (key `planner_node`). Robot numbers (hip
+positions, standing height, leg lengths) are not here: they come from the Go2 URDF/SRDF through
+`df_planner.kinematics`.
+"""
+
+import math
+from dataclasses import dataclass, fields
+
+from df_common.gait import GAIT_PRESETS, GaitError, make_gait
+
+STAND = "stand"
+GAIT_NAMES = (STAND,) + tuple(sorted(GAIT_PRESETS))
+
+
+def _check_number(name, value, lo, hi, lo_open=False, hi_open=False, integer=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    below = value <= lo if lo_open else value < lo
+    above = value >= hi if hi_open else value > hi
+    if below or above:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        raise ValueError(f"{name} = {value!r} is outside the allowed range {left}{lo}, {hi}{right}")
+
+
+@dataclass
+class PlannerParameters:
+    # Gait (design.md): swing time held fixed, the duty factor sets the period T = t_swing / (1 - d).
+    gait: str = "trot"                    # "stand", "trot" or "walk"
+    duty_factor: float = 0.5              # trot [0.5, 0.75], walk [0.75, 0.9]
+    swing_time: float = 0.15              # [s]
+    stand_when_idle: bool = True          # zero commanded twist: all feet down at the next cycle boundary
+    idle_speed: float = 0.02              # [m/s] |(vx, vy)| below this (and |wz| below idle_yaw_rate) is idle
+    idle_yaw_rate: float = 0.05           # [rad/s]
+    # MPC horizon the plan covers.
+    horizon: int = 16                     # N steps
+    dt: float = 0.02                      # [s] per step
+    # Commanded twist limits (base frame), |value| clamped to these.
+    max_forward_speed: float = 0.6        # [m/s]
+    max_lateral_speed: float = 0.3        # [m/s]
+    max_yaw_rate: float = 1.0             # [rad/s]
+    max_yaw_error: float = 0.3            # [rad] the integrated yaw reference stays this close to the measured yaw
+    # Terrain raster.
+    raster_resolution: float = 0.01       # [m] cell size, 1 cm or finer
+    raster_margin: float = 0.5            # [m] raster extent beyond the map's surfaces
+    foot_radius: float = 0.022            # [m] df_sim's foot spheres; a foothold keeps this clearance to every edge
+    # Footholds.
+    velocity_feedback_gain: float = 0.18  # [s] k in k (v - v_cmd); about sqrt(h / g) for the Go2
+    reach_fraction: float = 0.9           # fraction of the thigh + calf length a stance leg may extend to
+    continuity_weight: float = 0.5        # preference for the previous foothold when projecting (< 1)
+    stance_width_on_beam: float = 0.05    # [m] feet at +-this from the beam axis (design.md: 0.05 best)
+    beam_edge_margin: float = 0.0         # [m] extra clearance to the beam's long edges beyond foot_radius
+    beam_approach_distance: float = 0.3   # [m] before/after a beam, stance and body blend towards its axis
+    beam_capture_distance: float = 0.25   # [m] only a body/foot this close to a beam's axis is "on the beam"
+    swing_apex_height: float = 0.07       # [m] above the higher end of the swing
+
+    def __post_init__(self):
+        if self.gait not in GAIT_NAMES:
+            raise ValueError(f"gait must be one of {GAIT_NAMES}, got {self.gait!r}")
+        if self.gait != STAND:
+            try:
+                make_gait(self.gait, self.duty_factor, self.swing_time)
+            except GaitError as e:
+                raise ValueError(f"duty_factor/swing_time: {e}") from e
+        else:
+            _check_number("swing_time", self.swing_time, 0.05, 1.0)
+        if not isinstance(self.stand_when_idle, bool):
+            raise ValueError(f"stand_when_idle must be true or false, got {self.stand_when_idle!r}")
+        _check_number("idle_speed", self.idle_speed, 0.0, 0.2)
+        _check_number("idle_yaw_rate", self.idle_yaw_rate, 0.0, 0.5)
+        _check_number("horizon", self.horizon, 1, 200, integer=True)
+        _check_number("dt", self.dt, 0.001, 0.1)
+        _check_number("max_forward_speed", self.max_forward_speed, 0.0, 2.0)
+        _check_number("max_lateral_speed", self.max_lateral_speed, 0.0, 1.0)
+        _check_number("max_yaw_rate", self.max_yaw_rate, 0.0, 4.0)
+        _check_number("max_yaw_error", self.max_yaw_error, 0.0, math.pi)
+        _check_number("raster_resolution", self.raster_resolution, 0.001, 0.01)
+        _check_number("raster_margin", self.raster_margin, 0.1, 5.0)
+        _check_number("foot_radius", self.foot_radius, 0.0, 0.1, lo_open=True)
+        _check_number("velocity_feedback_gain", self.velocity_feedback_gain, 0.0, 1.0)
+        _check_number("reach_fraction", self.reach_fraction, 0.5, 1.0)
+        _check_number("continuity_weight", self.continuity_weight, 0.0, 1.0, hi_open=True)
+        _check_number("stance_width_on_beam", self.stance_width_on_beam, 0.0, 0.3)
+        _check_number("beam_edge_margin", self.beam_edge_margin, 0.0, 0.1)
+        _check_number("beam_approach_distance", self.beam_approach_distance, 0.0, 2.0)
+        _check_number("beam_capture_distance", self.beam_capture_distance, 0.0, 2.0)
+        _check_number("swing_apex_height", self.swing_apex_height, 0.0, 0.3)
+        self.horizon = int(self.horizon)
+
+
+@dataclass
+class NodeParameters:
+    """planner_node's own tunables (the planner's are PlannerParameters)."""
+    map: str = "maps/beam_0.15.yaml"  # terrain file, as df_sim's `map` (relative: from the working directory)
+    control_dt: float = 0.002          # [s] state tick (df_common.loop_timing.LoopTiming)
+    mpc_every: int = 4                 # plan on every N-th state tick: 125 Hz of sim time at 2 ms
+    match_stamps: bool = True          # plan only when /odom and /joint_states carry the same stamp (sim)
+    cmd_vel_timeout: float = 0.5       # [s] sim time: an older /cmd_vel counts as a zero twist
+    max_state_age: float = 0.1         # [s] sim time: no plan from a state older than this
+    diagnostics_period: float = 1.0    # [s] wall time between /diagnostics messages
+    frame_id: str = "odom"
+
+    def __post_init__(self):
+        if not isinstance(self.map, str) or not self.map.strip():
+            raise ValueError(f"map must be the path of a maps/*.yaml file, got {self.map!r}")
+        _check_number("control_dt", self.control_dt, 0.0005, 0.02)
+        _check_number("mpc_every", self.mpc_every, 1, 40, integer=True)
+        self.mpc_every = int(self.mpc_every)
+        if self.plan_rate < 50.0:
+            raise ValueError(f"control_dt * mpc_every = {self.control_dt * self.mpc_every:.4f} s plans at "
+                             f"{self.plan_rate:.1f} Hz: must be >= 50 Hz (design.md)")
+        if not isinstance(self.match_stamps, bool):
+            raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
+        _check_number("cmd_vel_timeout", self.cmd_vel_timeout, 0.0, 10.0, lo_open=True)
+        _check_number("max_state_age", self.max_state_age, 0.0, 10.0, lo_open=True)
+        _check_number("diagnostics_period", self.diagnostics_period, 0.05, 60.0)
+        if not isinstance(self.frame_id, str) or not self.frame_id:
+            raise ValueError(f"frame_id must be a non-empty string, got {self.frame_id!r}")
+
+    @property
+    def plan_rate(self) -> float:
+        """Plans per second of sim time."""
+        return 1.0 / (self.control_dt * self.mpc_every)
+
+
+# Parameters a running planner_node accepts (a gait change at the next cycle boundary); every
+# other one is read at start-up only.
+RUNTIME_PARAMETERS = ("gait", "duty_factor", "swing_time")
+
+
+def parameter_defaults():
+    """Every ROS parameter of planner_node with its default, in declaration order."""
+    out = {}
+    for cls in (NodeParameters, PlannerParameters):
+        for f in fields(cls):
+            out[f.name] = f.default
+    return out

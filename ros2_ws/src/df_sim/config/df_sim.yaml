@@ -1,0 +1,52 @@
+# df_sim parameters (ROS 2 parameter file). Defaults = df_sim.params.SimNodeParameters and
+# SimParameters; tests check that this file mirrors them. docs/sim.md explains each group.
+sim_node:
+  ros__parameters:
+    # --- node
+    map: "maps/beam_0.15.yaml"      # terrain file (relative paths: from the working directory)
+    synchronous: false              # step only on the leg command answering the last state
+    sync_timeout: 1.0               # wall seconds to wait for that command before stepping on [s]
+    status_rate: 50.0               # /sim/status rate in sim time [Hz]
+    diagnostics_period: 1.0         # /diagnostics period in wall time [s]
+    viewer: false                   # MuJoCo passive viewer (needs a display)
+    record_video: ""                # write the trial to this .gif or .mp4 ("" = no video)
+    video_fps: 25.0
+    video_width: 480
+    video_height: 360
+    # --- simulation core
+    timestep: 0.001                 # physics step (physics_dt) [s]
+    control_dt: 0.002               # one control tick: state out, command in [s]; multiple of timestep
+    integrator: "implicitfast"      # MuJoCo integrator; implicitfast treats the motors' kd implicitly
+    foot_radius: 0.022              # contact sphere at each URDF foot frame [m]
+    friction: 0.9                   # sliding friction of feet, legs and terrain
+    contact_timeconst: 0.005        # MuJoCo contact solref time constant [s] (>= 2 timesteps)
+    impratio: 1.0                   # MuJoCo elliptic-cone impedance ratio (>1: stiffer friction)
+    joint_damping: 0.0              # extra viscous joint damping [N m s/rad]; the URDF has none
+    joint_armature: 0.0             # extra reflected rotor inertia [kg m^2]; the URDF has none
+    contact_force_threshold: 1.0    # a foot is "in contact" above this normal force [N]
+    lateral_offset: 0.0             # start offset from the beam axis (map start.y) [m]
+    yaw_offset: 0.0                 # start yaw added to the map's start.yaw [rad]
+    seed: 0                         # seeds pushes and state noise
+    watchdog_timeout: 0.1           # sim time without a leg command before damping [s]
+    watchdog_kd: 2.0                # damping gain while the watchdog holds [N m s/rad]
+    hold_until_first_command: true  # robot held at the start pose until the first command
+    push_enabled: false
+    push_force_max: 25.0            # force magnitude up to this [N]
+    push_force_min: 0.0             # and at least this [N] (after the ramp)
+    push_torque_max: 0.0            # torque magnitude up to this [N m]
+    push_duration_min: 0.1          # each push is held for a random time in [min, max] [s]
+    push_duration_max: 0.4
+    push_start_time: 1.0            # no pushes during the first seconds of a trial [s]
+    push_ramp_time: 2.0             # envelope ramps from 0 to 1 over this after the start [s]
+    push_lateral_only: false        # pushes along world y only (no torque)
+    noise_joint_position: 0.0       # standard deviations [rad], [rad/s], [m], [rad], ...
+    noise_joint_velocity: 0.0
+    noise_base_position: 0.0
+    noise_base_orientation: 0.0
+    noise_base_linear_velocity: 0.0
+    noise_base_angular_velocity: 0.0
+    noise_imu_acceleration: 0.0
+    latency_ticks: 0                # published state is this many control ticks old
+    fall_min_base_height: 0.15      # base origin above the ground under it [m]
+    fall_max_roll: 0.6              # [rad]
+    fall_max_pitch: 0.6             # [rad]

@@ -1,0 +1,87 @@
+"""Trial fall detection (design.md): the robot has fallen on any contact of the robot with a
+non-walkable floor, any contact of the body itself (trunk, and the hip housings the trunk carries)
+with anything, the base origin too low above the ground under it, or roll or pitch beyond their
+limits. A calf or thigh touching a beam's side or top is not a fall. The first cause is latched
+until reset."""
+
+from dataclasses import dataclass
+
+import math
+
+import mujoco
+import numpy as np
+
+from df_common.rotations import quat_to_rpy
+
+from df_sim.params import SimParameters
+from df_sim.scene import KIND_FLOOR, KIND_FOOT, KIND_HIP, KIND_LEG, KIND_TRUNK, Go2Scene
+
+_ROBOT_KINDS = (KIND_TRUNK, KIND_HIP, KIND_LEG, KIND_FOOT)
+
+
+@dataclass
+class FallStatus:
+    fallen: bool = False
+    reason: str = ""         # "floor contact: FL_calf", "roll 0.71 rad > 0.60", ...; "" while standing
+    time: float = 0.0        # sim time of the fall [s]; 0 while standing
+
+
+class FallDetector:
+    def __init__(self, scene: Go2Scene, params: SimParameters):
+        self.scene = scene
+        self.params = params
+        self._robot = np.isin(scene.geom_kind, _ROBOT_KINDS)
+        self._body = np.isin(scene.geom_kind, (KIND_TRUNK, KIND_HIP))
+        self._floor = scene.geom_kind == KIND_FLOOR
+        self._highest_ground = max([b.top for b in scene.terrain.boxes] + [scene.terrain.floor_height])
+        # R[2, 2] = cos(roll) cos(pitch) stays >= cos(smaller limit) while both are within their
+        # limits (|pitch| <= pi/2), so roll and pitch need computing only below it.
+        self._tilt_cos = math.cos(min(params.fall_max_roll, params.fall_max_pitch)) + 1e-9
+        self.status = FallStatus()
+
+    def reset(self) -> None:
+        self.status = FallStatus()
+
+    def latch(self, t: float, reason: str) -> None:
+        if not self.status.fallen:
+            self.status = FallStatus(True, reason, float(t))
+
+    def cause(self, data: mujoco.MjData, position, quaternion_xyzw):
+        """Why the robot is down in this state (contacts of the last mj_forward), or None."""
+        model, terrain, p = self.scene.model, self.scene.terrain, self.params
+        ncon = data.ncon
+        if ncon:
+            geoms = data.contact.geom[:ncon]
+            g1, g2 = geoms[:, 0], geoms[:, 1]
+            if not terrain.floor_walkable:
+                hit = (self._floor[g1] & self._robot[g2]) | (self._floor[g2] & self._robot[g1])
+                if hit.any():
+                    i = int(np.flatnonzero(hit)[0])
+                    g = g2[i] if self._floor[g1[i]] else g1[i]
+                    return f"floor contact: {model.body(model.geom_bodyid[g]).name}"
+            hit = self._body[g1] | self._body[g2]
+            if hit.any():
+                i = int(np.flatnonzero(hit)[0])
+                a, b = (g1[i], g2[i]) if self._body[g1[i]] else (g2[i], g1[i])
+                return f"body contact: {model.body(model.geom_bodyid[a]).name} with {model.geom(b).name}"
+        x, y, z = (float(v) for v in position)
+        if z - self._highest_ground < p.fall_min_base_height:     # cheap test first
+            height = z - terrain.ground_height(x, y)
+            if height < p.fall_min_base_height:
+                return f"base height {height:.3f} m < {p.fall_min_base_height:.3f} above the ground"
+        qx, qy, qz, qw = (float(v) for v in quaternion_xyzw)
+        # Tilt of the body's z axis: roll and pitch are within limits when it is close to vertical.
+        if 1.0 - 2.0 * (qx * qx + qy * qy) < self._tilt_cos:
+            roll, pitch, _ = quat_to_rpy(quaternion_xyzw)
+            if abs(roll) > p.fall_max_roll:
+                return f"roll {abs(roll):.2f} rad > {p.fall_max_roll:.2f}"
+            if abs(pitch) > p.fall_max_pitch:
+                return f"pitch {abs(pitch):.2f} rad > {p.fall_max_pitch:.2f}"
+        return None
+
+    def update(self, t: float, data: mujoco.MjData, position, quaternion_xyzw) -> FallStatus:
+        if not self.status.fallen:
+            reason = self.cause(data, position, quaternion_xyzw)
+            if reason is not None:
+                self.latch(t, reason)
+        return self.status

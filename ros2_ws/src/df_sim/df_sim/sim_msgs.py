@@ -1,0 +1,38 @@
+"""Messages of df_sim's own making: /sim/status (df_msgs/SimStatus), and the IMU reading in the
+form df_common.msg_conversions.imu_msg takes. The robot-state messages come from
+df_common.msg_conversions, shared with the Unitree bridge."""
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+from df_common.msg_conversions import time_to_msg
+from df_common.rotations import quat_to_matrix
+from df_msgs.msg import SimStatus
+
+from df_sim.disturbances import ImuReading
+
+if TYPE_CHECKING:      # the core imports mujoco, which the node imports only after choosing a GL backend
+    from df_sim.simulation import SimCoreStatus
+
+
+def sim_status_msg(status: "SimCoreStatus", synchronous: bool, realtime_factor: float) -> SimStatus:
+    msg = SimStatus()
+    msg.header.stamp = time_to_msg(status.t)
+    msg.header.frame_id = "odom"
+    msg.fallen = bool(status.fallen)
+    msg.fall_reason = status.fall_reason
+    msg.fall_time = float(status.fall_time)
+    msg.watchdog_active = bool(status.watchdog_active)
+    msg.synchronous = bool(synchronous)
+    msg.realtime_factor = float(realtime_factor)
+    msg.rejected_commands = int(status.rejected_commands)
+    msg.base_x = float(status.base_x)
+    msg.trial_seed = int(status.seed)
+    return msg
+
+
+def imu_as_state(state, imu: ImuReading):
+    """The robot state with the IMU's own orientation and angular velocity (world frame), for
+    df_common.msg_conversions.imu_msg(state, linear_acceleration_body)."""
+    return replace(state, t=imu.t, quaternion=imu.orientation,
+                   angular_velocity=quat_to_matrix(imu.orientation) @ imu.angular_velocity)

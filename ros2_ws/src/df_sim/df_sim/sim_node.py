@@ -1,0 +1,315 @@
+"""df_sim's ROS 2 node: runs the Go2Simulation core and speaks the robot's topics.
+
+Publishes every control tick (500 Hz of sim time): /clock, /odom, /imu/data, /foot_contacts, and
+/joint_states last (a consumer that reacts to /joint_states has the tick's other messages already
+sent); /sim/status at status_rate; /diagnostics. Subscribes /leg_command; serves /sim/reset.
+
+Two modes (parameter `synchronous`):
+- real time: ticks paced to the wall clock, leg commands applied as they arrive;
+- synchronous: after publishing the state stamped t_k, wait for the LegCommand stamped t_k, then
+  step. A loaded CPU slows the sim clock instead of changing the outcome. If no answer comes within
+  sync_timeout wall seconds, the node reports the stalled stack on /diagnostics and steps on in real
+  time with the watchdog's damping until the stack answers again.
+"""
+
+import sys
+import time
+
+import rclpy
+from df_common import msg_conversions as conv
+from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, declare_dataclass_parameters, \
+    log_parameters
+from df_common.terrain import MapError, load_map
+from df_msgs.msg import FootContacts, LegCommand, SimStatus
+from df_msgs.srv import ResetSim
+from nav_msgs.msg import Odometry
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from df_sim import render
+from df_sim.pacing import CommandMatcher, RealtimeFactor, RealtimePacer
+from df_sim.params import SimNodeParameters, SimParameters
+from df_sim.sim_msgs import imu_as_state, sim_status_msg
+
+# rclpy's own /clock subscription is best effort, depth 1.
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _stamp_key(stamp):
+    return (int(stamp.sec), int(stamp.nanosec))
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("sim_node")
+        self.config = declare_dataclass_parameters(self, SimNodeParameters())
+        self.sim_params = declare_dataclass_parameters(self, SimParameters())
+        log_parameters(self)
+        terrain = load_map(self.config.map)
+        if self.config.record_video:
+            render.configure_headless_gl()
+        # The core imports mujoco, after the GL backend for off-screen rendering has been chosen.
+        from df_sim.simulation import Go2Simulation
+
+        self.sim = Go2Simulation(terrain, self.sim_params)
+        self.dt = self.sim_params.control_dt
+
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
+        self.pub_imu = self.create_publisher(Imu, "/imu/data", 10)
+        self.pub_odom = self.create_publisher(Odometry, "/odom", 10)
+        self.pub_feet = self.create_publisher(FootContacts, "/foot_contacts", 10)
+        self.pub_status = self.create_publisher(SimStatus, "/sim/status", 10)
+        self.diagnostics = DiagnosticsReporter(self, "df_sim: simulation")
+        self.create_subscription(LegCommand, "/leg_command", self._on_leg_command, 10)
+        self.create_service(ResetSim, "/sim/reset", self._on_reset)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+
+        self.matcher = CommandMatcher()
+        self.rtf = RealtimeFactor(window=1.0)
+        self._pending = None            # synchronous mode: (stamp key, LegCommand) last received
+        self._stalled = False
+        self._reset_happened = False
+        self.stale_commands = 0
+        self.stalls = 0
+        self._ticks = 0
+        self._status_every = max(1, int(round(1.0 / (self.config.status_rate * self.dt))))
+        self._last_report = None
+        self._last_rejection = ""
+        self._was_fallen = False
+        self._next_diag = time.monotonic()
+        self._next_view = 0.0
+
+        self.recorder = None
+        if self.config.record_video:
+            try:
+                self.recorder = render.TrialRecorder(
+                    self.sim.model, self.config.record_video, self.config.video_fps,
+                    self.config.video_width, self.config.video_height, track_body=self.sim.scene.base_body)
+            except (render.RenderUnavailable, ValueError) as e:
+                self.get_logger().error(f"no video: {e}")
+        self.viewer = None
+        if self.config.viewer:
+            try:
+                self.viewer = render.Viewer(self.sim.model, self.sim.data)
+            except render.RenderUnavailable as e:
+                self.get_logger().warning(f"no viewer: {e}")
+        mode = "synchronous" if self.config.synchronous else "real time"
+        self.get_logger().info(
+            f"Go2 on {terrain.name} ({self.config.map}), {mode}, physics {self.sim_params.timestep * 1e3:g} ms, "
+            f"control {self.dt * 1e3:g} ms; waiting for /leg_command"
+            + (" (robot held at the start pose until then)" if self.sim_params.hold_until_first_command else ""))
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_leg_command(self, msg) -> None:
+        try:
+            cmd = conv.leg_command_from_msg(msg)
+        except Exception as e:  # a malformed message must not take the simulator down
+            self.sim.reject_command(f"leg command not convertible: {e}")
+            return
+        if self.config.synchronous:
+            self._pending = (_stamp_key(msg.header.stamp), cmd)
+        else:
+            self.sim.set_command(cmd)
+
+    def _on_reset(self, request, response):
+        try:
+            self.sim.reset(int(request.seed), float(request.lateral_offset), float(request.yaw_offset))
+        except ValueError as e:
+            response.success = False
+            response.message = f"reset refused: {e}"
+            self.get_logger().warning(response.message)
+            return response
+        self._pending = None
+        self._stalled = False
+        self._reset_happened = True
+        self._was_fallen = False
+        self._publish_state()
+        self._publish_status()
+        response.success = True
+        response.message = (f"trial restarted at t={self.sim.time:.3f} s: seed {self.sim.seed}, lateral offset "
+                            f"{self.sim.lateral_offset:.3f} m, yaw offset {self.sim.yaw_offset:.3f} rad")
+        self.get_logger().info(response.message)
+        return response
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_state(self) -> None:
+        state, imu = self.sim.robot_state(), self.sim.imu()
+        clock = Clock()
+        clock.clock = conv.time_to_msg(self.sim.time)
+        self.pub_clock.publish(clock)
+        self.pub_odom.publish(conv.odom_msg(state))
+        self.pub_imu.publish(conv.imu_msg(imu_as_state(state, imu), imu.linear_acceleration))
+        self.pub_feet.publish(conv.foot_contacts_msg(state))
+        joints = conv.joint_state_msg(state)
+        self.pub_joints.publish(joints)
+        self.matcher.published(_stamp_key(joints.header.stamp))
+
+    def _publish_status(self) -> None:
+        self.pub_status.publish(sim_status_msg(self.sim.status(), self.config.synchronous, self.rtf.value))
+
+    def _report(self, level: int, message: str) -> None:
+        """Log and publish a diagnostic when the level or message changes."""
+        if (level, message) != self._last_report:
+            self._last_report = (level, message)
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        st = self.sim.status()
+        level, message = self._last_report or (OK, "starting")
+        values = {
+            "mode": "synchronous" if self.config.synchronous else "real time",
+            "sim_time": f"{st.t:.3f}", "realtime_factor": f"{self.rtf.value:.3f}",
+            "watchdog_active": st.watchdog_active, "holding_start_pose": st.holding,
+            "fallen": st.fallen, "fall_reason": st.fall_reason,
+            "accepted_commands": st.accepted_commands, "rejected_commands": st.rejected_commands,
+            "stale_commands": self.stale_commands, "stalls": self.stalls, "seed": st.seed,
+            "push_force": " ".join(f"{v:.1f}" for v in st.push_force)}
+        self.diagnostics.report(level, message, values, stamp=conv.time_to_msg(st.t))
+        self._next_diag = time.monotonic() + self.config.diagnostics_period
+
+    def _after_tick(self) -> None:
+        self._ticks += 1
+        self._publish_state()
+        st = self.sim.status()
+        if st.fallen and not self._was_fallen:
+            self._was_fallen = True
+            self.get_logger().warning(f"robot fell at t={st.fall_time:.3f} s: {st.fall_reason}")
+            self._publish_status()
+        elif self._ticks % self._status_every == 0:
+            self._publish_status()
+        if self.sim.last_rejection != self._last_rejection:
+            self._last_rejection = self.sim.last_rejection
+            if self._last_rejection:
+                self.get_logger().warning(f"{self._last_rejection} (previous command kept; "
+                                          f"{self.sim.rejected_commands} rejected since reset)")
+        now = time.monotonic()
+        self.rtf.update(now, self.sim.time)
+        if not self.config.synchronous:
+            if st.watchdog_active:
+                self._report(WARN, f"no leg command for {self.sim_params.watchdog_timeout:.2f} s: "
+                                     "watchdog damping (kp 0)")
+            elif st.holding:
+                self._report(WARN, "waiting for the first leg command (robot held at the start pose)")
+            else:
+                self._report(OK, "running in real time")
+        if now >= self._next_diag:
+            self._publish_diagnostics()
+        if self.recorder is not None:
+            self.recorder.maybe_capture(self.sim.data, self.sim.time)
+        if self.viewer is not None and now >= self._next_view:
+            self.viewer.sync()
+            self._next_view = now + 1.0 / 60.0
+
+    # ------------------------------------------------------------------ loops
+    def _spin_until(self, deadline: float) -> None:
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self.executor_.spin_once(timeout_sec=remaining)
+        self.executor_.spin_once(timeout_sec=0.0)
+
+    def run(self) -> None:
+        self._publish_state()
+        self._publish_status()
+        if self.config.synchronous:
+            self._run_synchronous()
+        else:
+            self._run_realtime()
+
+    def _run_realtime(self) -> None:
+        pacer = RealtimePacer(max_lag=0.1)
+        while rclpy.ok():
+            self._spin_until(pacer.deadline(time.monotonic(), self.sim.time + self.dt))
+            self.sim.step_control()
+            self._after_tick()
+
+    def _run_synchronous(self) -> None:
+        while rclpy.ok():
+            command = self._wait_for_answer()
+            if command is not None:
+                self.sim.set_command(command)
+                if self._stalled:
+                    self._stalled = False
+                    self._report(OK, f"stack answering again at t={self.sim.time:.3f} s: lockstep resumed")
+                elif self._last_report is None or self._last_report[0] != OK:
+                    self._report(OK, "running in lockstep with the stack")
+            else:
+                if not self._stalled:
+                    self._stalled = True
+                    self.stalls += 1
+                    if self.sim.holding:
+                        self._report(WARN, "waiting for the first leg command (robot held at the start "
+                                             "pose); sim clock runs on in real time meanwhile")
+                    else:
+                        self._report(ERROR, (
+                            f"stack stalled: no leg command for the state at t={self.sim.time:.3f} s within "
+                            f"{self.config.sync_timeout:g} s wall; stepping on in real time with the "
+                            "watchdog's damping until it answers"))
+                self.sim.engage_watchdog()
+            self.sim.step_control()
+            self._after_tick()
+
+    def _wait_for_answer(self):
+        """The command answering the last published state, or None after the timeout (one control
+        tick of wall time while stalled)."""
+        deadline = time.monotonic() + (self.dt if self._stalled else self.config.sync_timeout)
+        while rclpy.ok():
+            if self._reset_happened:
+                self._reset_happened = False
+                deadline = time.monotonic() + self.config.sync_timeout
+            pending = self._pending
+            if pending is not None:
+                key, command = pending
+                self._pending = None
+                if self.matcher.answers_latest(key) or (self._stalled and self.matcher.answers_recent(key)):
+                    return command
+                self.stale_commands += 1
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            self.executor_.spin_once(timeout_sec=min(remaining, 0.1))
+        return None
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            try:
+                path = self.recorder.close()
+                self.get_logger().info(f"video written to {path}")
+            except Exception as e:  # never lose the shutdown to a failing video write
+                self.get_logger().error(f"video not written: {e}")
+            self.recorder = None
+        if self.viewer is not None:
+            self.viewer.close()
+            self.viewer = None
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = SimNode()
+        node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (MapError, ValueError, InvalidParameterTypeException) as e:
+        # Bad parameters or map: say why and stop with a non-zero code.
+        print(f"[error] sim_node: {e}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

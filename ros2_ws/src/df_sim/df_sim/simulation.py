@@ -1,0 +1,312 @@
+"""The ROS-free simulation core: the Go2 on the terrain of a map, driven by leg commands exactly as
+the Go2's low-level interface is (five numbers per motor, PD + feed-forward evaluated at every
+physics step, clamped to the URDF effort limits), publishing the state the robot would."""
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from df_common import go2_model
+from df_common.conventions import LEG_NAMES, NUM_JOINTS, NUM_LEGS
+from df_common.rotations import rpy_to_quat, wxyz_to_xyzw, xyzw_to_wxyz
+from df_common.terrain import TerrainMap
+from df_common.types import LegCommand, RobotState
+
+from df_sim.disturbances import DelayLine, ImuReading, PushGenerator, StateNoise
+from df_sim.fall_detection import FallDetector, FallStatus
+from df_sim.params import SimParameters
+from df_sim.scene import KIND_FLOOR, KIND_SURFACE, build_scene
+
+_COMMAND_FIELDS = ("position", "velocity", "kp", "kd", "torque")
+
+
+@dataclass
+class SimCoreStatus:
+    t: float
+    trial_start: float             # sim time the current trial started [s]
+    fallen: bool
+    fall_reason: str
+    fall_time: float
+    watchdog_active: bool          # no leg command for watchdog_timeout: damping
+    holding: bool                  # robot held at the start pose until the first leg command
+    rejected_commands: int
+    accepted_commands: int
+    base_x: float
+    seed: int
+    push_force: np.ndarray         # (3,) push on the trunk now, world frame [N]
+
+
+def perturb_quaternion(q_xyzw, rotation_vector):
+    """q rotated by a small body-frame rotation vector [rad]."""
+    if not np.any(rotation_vector):
+        return np.array(q_xyzw, dtype=float)
+    dq = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(dq, np.asarray(rotation_vector, dtype=float) / np.linalg.norm(rotation_vector),
+                              float(np.linalg.norm(rotation_vector)))
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, xyzw_to_wxyz(q_xyzw), dq)
+    return wxyz_to_xyzw(out)
+
+
+class Go2Simulation:
+    """One MuJoCo Go2 on one map. `reset` starts a trial, `set_command` takes a LegCommand,
+    `step_control` advances one control tick, `robot_state`/`imu` give what the robot would publish
+    (with noise and latency if configured), `true_state` the ground truth."""
+
+    def __init__(self, terrain: TerrainMap, params: SimParameters = None):
+        self.params = params if params is not None else SimParameters()
+        self.terrain = terrain
+        self.scene = build_scene(terrain, self.params)
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        self._standing_joints = go2_model.standing_configuration()[7:].copy()
+        self._steps = self.params.steps_per_tick
+        self._acts = self.scene.actuators
+        self._foot_of_geom_list = self.scene.geom_leg.tolist()
+        self._ground_list = np.isin(self.scene.geom_kind, (KIND_FLOOR, KIND_SURFACE)).tolist()
+        self._pushes = PushGenerator(self.params)
+        self._noise = StateNoise(self.params)
+        self._delay = DelayLine(self.params.latency_ticks)
+        self._falls = FallDetector(self.scene, self.params)
+        self._tick = 0
+        self._started = False
+        self.reset(self.params.seed, self.params.lateral_offset, self.params.yaw_offset)
+
+    # ---------------------------------------------------------------- trial
+    @property
+    def time(self) -> float:
+        return self._tick * self.params.control_dt
+
+    def start_pose(self, lateral_offset: float = 0.0, yaw_offset: float = 0.0):
+        """qpos (MuJoCo layout) of the SRDF standing pose at the map's start, moved lateral_offset
+        across and yaw_offset around, the base high enough for the foot spheres to touch the surfaces."""
+        for name, value, limit in (("lateral_offset", lateral_offset, 1.0), ("yaw_offset", yaw_offset, math.pi)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or abs(value) > limit:
+                raise ValueError(f"{name} must be a finite number within [-{limit}, {limit}], got {value!r}")
+        s = self.terrain.start
+        x = s.x - math.sin(s.yaw) * lateral_offset
+        y = s.y + math.cos(s.yaw) * lateral_offset
+        yaw = s.yaw + yaw_offset
+        qpos = np.zeros(self.model.nq)
+        qpos[0:3] = (x, y, 0.0)
+        qpos[3:7] = xyzw_to_wxyz(rpy_to_quat((0.0, 0.0, yaw)))
+        qpos[self.scene.joint_qpos] = self._standing_joints
+        probe = mujoco.MjData(self.model)
+        probe.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, probe)
+        base_z = -math.inf
+        for leg, body in zip(LEG_NAMES, self.scene.foot_bodies):
+            fx, fy, fz = probe.xpos[body]
+            top = self.terrain.surface_height(float(fx), float(fy))
+            if top is None:
+                raise ValueError(f"start pose ({x:.3f}, {y:.3f}, yaw {yaw:.3f}) puts the {leg} foot at "
+                                 f"({fx:.3f}, {fy:.3f}) off every walkable surface of {self.terrain.name}")
+            base_z = max(base_z, top - fz + self.params.foot_radius)
+        qpos[2] = base_z
+        return qpos
+
+    def reset(self, seed: int = 0, lateral_offset: float = 0.0, yaw_offset: float = 0.0) -> None:
+        """Start a trial: robot standing at the start, disturbances reseeded. The clock keeps running:
+        a reset never sends sim time backwards and takes one control tick, so the first state of the
+        new trial has a stamp of its own. Bad arguments raise ValueError and change nothing."""
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2 ** 32:
+            raise ValueError(f"seed must be an integer in [0, 2^32), got {seed!r}")
+        qpos = self.start_pose(lateral_offset, yaw_offset)
+        if self._started:
+            self._tick += 1
+        self._started = True
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = qpos
+        self.data.time = self.time
+        self.seed = int(seed)
+        self.lateral_offset = float(lateral_offset)
+        self.yaw_offset = float(yaw_offset)
+        self.trial_start = self.time
+        self._command = None
+        self._last_command_time = self.time
+        self._holding = self.params.hold_until_first_command
+        self._watchdog = False
+        self.rejected_commands = 0
+        self.accepted_commands = 0
+        self.last_rejection = ""
+        self._push_force = np.zeros(3)
+        self._pushes.reset(self.seed, self.trial_start)
+        self._noise.reset(self.seed)
+        self._falls.reset()
+        self._apply_motor_command()
+        mujoco.mj_forward(self.model, self.data)
+        self._snapshot()
+        self._delay.reset((self._true_state, self._true_imu))
+        self._publish()
+
+    # ---------------------------------------------------------------- commands
+    def set_command(self, cmd: LegCommand):
+        """Take a leg command; returns (accepted, reason). Non-finite values, wrong sizes or negative
+        gains are refused (and counted); the previous command stays in force."""
+        try:
+            stacked = np.array([getattr(cmd, name) for name in _COMMAND_FIELDS], dtype=float)
+            if stacked.shape != (len(_COMMAND_FIELDS), NUM_JOINTS):
+                sizes = {n: np.shape(getattr(cmd, n)) for n in _COMMAND_FIELDS}
+                raise ValueError(f"every field needs {NUM_JOINTS} values, got shapes {sizes}")
+            if not np.isfinite(stacked).all():
+                bad = [n for n, row in zip(_COMMAND_FIELDS, stacked) if not np.isfinite(row).all()]
+                raise ValueError(f"non-finite values in {', '.join(bad)}")
+            if not math.isfinite(float(cmd.t)):
+                raise ValueError("stamp is not finite")
+            if (stacked[2:4] < 0).any():
+                raise ValueError("kp and kd must be >= 0")
+        except (AttributeError, TypeError, ValueError) as e:
+            self.rejected_commands += 1
+            self.last_rejection = f"leg command rejected: {e}"
+            return False, self.last_rejection
+        arrays = dict(zip(_COMMAND_FIELDS, stacked))
+        self._command = arrays
+        self._last_command_time = self.time
+        self._holding = False
+        self._watchdog = False
+        self.accepted_commands += 1
+        return True, ""
+
+    def reject_command(self, reason: str) -> None:
+        """Count a command refused before it reached set_command (e.g. a malformed message)."""
+        self.rejected_commands += 1
+        self.last_rejection = f"leg command rejected: {reason}"
+
+    def engage_watchdog(self) -> None:
+        """Damp now, as if the watchdog period had run out (the node's stalled-stack path); the next
+        accepted command ends it."""
+        self._watchdog = True
+
+    def _apply_motor_command(self) -> None:
+        """Write the five numbers per motor into MuJoCo: force = ctrl - kp q - kd qdot, with
+        ctrl = kp q* + kd qdot* + tau_ff, clamped to the URDF effort limit by the actuator."""
+        m, d, acts = self.model, self.data, self._acts
+        if self._command is None or self._watchdog:
+            kp = np.zeros(NUM_JOINTS)
+            kd = np.full(NUM_JOINTS, self.params.watchdog_kd if self._watchdog else 0.0)
+            ctrl = np.zeros(NUM_JOINTS)
+        else:
+            c = self._command
+            kp, kd = c["kp"], c["kd"]
+            ctrl = kp * c["position"] + kd * c["velocity"] + c["torque"]
+        m.actuator_biasprm[acts, 1] = -kp
+        m.actuator_biasprm[acts, 2] = -kd
+        d.ctrl[acts] = ctrl
+
+    # ---------------------------------------------------------------- stepping
+    def step_control(self) -> None:
+        """Advance one control tick (control_dt / timestep physics steps)."""
+        m, d, p = self.model, self.data, self.params
+        t = self.time
+        if self._holding or (self._falls.status.fallen and self._falls.status.reason.startswith("simulation")):
+            self._tick += 1
+            d.time = self.time
+            self._snapshot()
+            self._publish()
+            return
+        if not self._watchdog and t - self._last_command_time >= p.watchdog_timeout - 1e-9:
+            self._watchdog = True
+        self._apply_motor_command()
+        force, torque = self._pushes.wrench(t)
+        self._push_force = force
+        d.xfrc_applied[self.scene.base_body, 0:3] = force
+        d.xfrc_applied[self.scene.base_body, 3:6] = torque
+        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        mujoco.mj_step(m, d, nstep=self._steps)
+        self._tick += 1
+        d.time = self.time
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            # Never publish NaN: restore the last good state, stop the physics, report a fall.
+            d.qpos[:] = qpos
+            d.qvel[:] = 0.0
+            d.xfrc_applied[:] = 0.0
+            self._falls.latch(self.time, "simulation diverged (non-finite state): reset the trial")
+        self._apply_motor_command()
+        mujoco.mj_forward(m, d)
+        self._snapshot()
+        self._falls.update(self.time, d, self._true_state.position, self._true_state.quaternion)
+        self._publish()
+
+    # ---------------------------------------------------------------- state
+    def _snapshot(self) -> None:
+        """Ground-truth state and IMU reading of the last mj_forward."""
+        d, sc = self.data, self.scene
+        qpos, qvel = d.qpos, d.qvel
+        R = d.xmat[sc.base_body].reshape(3, 3)
+        omega_body = qvel[3:6].copy()
+        forces = np.zeros((NUM_LEGS, 3))
+        if d.ncon:
+            contacts = d.contact
+            rows = []
+            foot_of_geom, ground = self._foot_of_geom_list, self._ground_list
+            for i, (g1, g2) in enumerate(contacts.geom.tolist()):
+                if foot_of_geom[g2] >= 0 and ground[g1]:
+                    rows.append((i, foot_of_geom[g2], 1.0))      # MuJoCo's force acts on geom2 from geom1
+                elif foot_of_geom[g1] >= 0 and ground[g2]:
+                    rows.append((i, foot_of_geom[g1], -1.0))
+            if rows:
+                frames, efc_address, efc_force = contacts.frame, contacts.efc_address, d.efc_force
+                for i, leg, sign in rows:
+                    a = efc_address[i]
+                    # Elliptic cones: efc_force holds (normal, tangent 1, tangent 2) in the contact
+                    # frame, whose rows are the frame's axes in world coordinates.
+                    forces[leg] += sign * (efc_force[a:a + 3] @ frames[i].reshape(3, 3))
+        # A foot is in contact when the ground pushes it up harder than the threshold (what a foot
+        # force sensor reads).
+        contact = forces[:, 2] > self.params.contact_force_threshold
+        quaternion = wxyz_to_xyzw(qpos[3:7])
+        self._true_state = RobotState(
+            t=self.time,
+            position=qpos[0:3].copy(),
+            quaternion=quaternion,
+            linear_velocity=qvel[0:3].copy(),
+            angular_velocity=R @ omega_body,
+            joint_positions=qpos[sc.joint_qpos],
+            joint_velocities=qvel[sc.joint_dof],
+            foot_contact=contact,
+            foot_forces=forces)
+        site_R = d.site_xmat[sc.imu_site].reshape(3, 3)
+        acc_site = d.sensordata[sc.accelerometer_adr:sc.accelerometer_adr + 3]
+        self._true_imu = ImuReading(t=self.time, orientation=quaternion.copy(), angular_velocity=omega_body,
+                                    linear_acceleration=R.T @ (site_R @ acc_site))
+
+    def _publish(self) -> None:
+        state, imu = self._delay.push((self._true_state, self._true_imu))
+        self._state, self._imu = self._noise.apply(state, imu, perturb_quaternion)
+
+    def robot_state(self) -> RobotState:
+        """The state as the robot publishes it (with latency and noise where configured)."""
+        return self._state
+
+    def imu(self) -> ImuReading:
+        return self._imu
+
+    def true_state(self) -> RobotState:
+        """Ground truth now, for scoring and tests."""
+        return self._true_state
+
+    def fall_status(self) -> FallStatus:
+        return self._falls.status
+
+    @property
+    def watchdog_active(self) -> bool:
+        return self._watchdog
+
+    @property
+    def holding(self) -> bool:
+        return self._holding
+
+    def motor_torques(self) -> np.ndarray:
+        """The torque each motor applied in the last physics step [N m], JOINT_NAMES order."""
+        return self.data.actuator_force[self._acts].copy()
+
+    def status(self) -> SimCoreStatus:
+        f = self._falls.status
+        return SimCoreStatus(
+            t=self.time, trial_start=self.trial_start, fallen=f.fallen, fall_reason=f.reason,
+            fall_time=f.time, watchdog_active=self._watchdog, holding=self._holding,
+            rejected_commands=self.rejected_commands, accepted_commands=self.accepted_commands,
+            base_x=float(self._true_state.position[0]), seed=self.seed, push_force=self._push_force.copy())

@@ -1,0 +1,184 @@
+"""The simulated Go2's side of the Unitree low-level DDS interface, for df_sim's
+`interface: unitree_dds` (instead of "ros"): the stack then reaches the simulation exactly as it
+reaches the real robot, through df_driver's go2_bridge_node.
+
+It takes LowCmd samples from `rt/lowcmd`, accepts only those with the Go2's header bytes
+(0xFE 0xEF, level_flag 0xFF) and a correct CRC (as the robot does; unitree_mujoco does not check),
+converts them to a df_common LegCommand in stack order, and publishes LowState on `rt/lowstate`
+from a RobotState plus IMU data (with its CRC), normally once per 2 ms control tick.
+
+Use from the sim node:
+    go2 = SimulatedGo2Dds(DdsParameters(interface="lo", domain_id=1, peers=("127.0.0.1",)))
+    each control tick:  cmd = go2.poll(t)      # newest accepted LegCommand or None
+                        go2.publish_state(state, accel_body, joint_torques)
+    at exit:            go2.close()
+The protocol carries no driver mode, so LegCommand.mode is inferred: MODE_PASSIVE (no gains, no
+torque), MODE_DAMPING (kp 0, kd > 0, no torque) or MODE_WALK (anything else).
+"""
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from df_common.conventions import NUM_JOINTS
+from df_common.rotations import quat_to_matrix, quat_to_rpy
+from df_common.types import MODE_DAMPING, MODE_PASSIVE, MODE_WALK, LegCommand, RobotState
+from df_driver.unitree import motor_order
+from df_driver.unitree.bridge_core import LOWCMD_HEAD, LOWCMD_LEVEL_FLAG, MOTOR_MODE_SERVO
+from df_driver.unitree.codec import DecodeError, low_cmd_codec, low_state_codec
+from df_driver.unitree.crc import low_cmd_crc, low_state_crc
+from df_driver.unitree.dds import DdsParameters, LowLevelChannel
+
+INT16_MAX = np.iinfo(np.int16).max
+
+
+@dataclass
+class LowCmdCounts:
+    received: int = 0
+    accepted: int = 0
+    bad_header: int = 0         # wrong head bytes or level_flag
+    bad_crc: int = 0
+    malformed: int = 0          # not a LowCmd sample (size, encapsulation)
+    non_finite: int = 0
+
+
+def leg_command_from_low_cmd(msg: dict, t: float) -> LegCommand:
+    """A LowCmd message (codec dict) as a LegCommand in stack order; motors not in servo mode get
+    no gains and no torque."""
+    servo = motor_order.slots_to_joints(msg["motor_cmd.mode"]) == MOTOR_MODE_SERVO
+    kp = np.where(servo, motor_order.slots_to_joints(msg["motor_cmd.kp"]), 0.0).astype(float)
+    kd = np.where(servo, motor_order.slots_to_joints(msg["motor_cmd.kd"]), 0.0).astype(float)
+    tau = np.where(servo, motor_order.slots_to_joints(msg["motor_cmd.tau"]), 0.0).astype(float)
+    if not np.any(kp) and not np.any(tau):
+        mode = MODE_DAMPING if np.any(kd) else MODE_PASSIVE
+    else:
+        mode = MODE_WALK
+    return LegCommand(t=float(t),
+                      position=motor_order.slots_to_joints(msg["motor_cmd.q"]).astype(float),
+                      velocity=motor_order.slots_to_joints(msg["motor_cmd.dq"]).astype(float),
+                      kp=kp, kd=kd, torque=tau, mode=mode)
+
+
+class SimulatedGo2Dds:
+    """The robot end of rt/lowcmd and rt/lowstate. `poll`/`publish_state` are meant to be called
+    from one thread (the sim loop); `start_state_loop` runs publish_state at a fixed rate instead."""
+
+    def __init__(self, dds: DdsParameters, on_leg_command=None):
+        self.counts = LowCmdCounts()
+        self._on_leg_command = on_leg_command
+        self._cmd_codec = low_cmd_codec()
+        self._cmd_crc = low_cmd_crc()
+        self._state_codec = low_state_codec()
+        self._state_crc = low_state_crc()
+        self._state = self._state_codec.new_message()
+        self._state["head"][:] = LOWCMD_HEAD
+        self._state["level_flag"] = LOWCMD_LEVEL_FLAG
+        self._lock = threading.Lock()
+        self._loop = None
+        self._stop = threading.Event()
+        self.echo = 0                      # LowCmd.reserve of the newest accepted command, sent back
+        self.channel = LowLevelChannel(dds, role="robot")
+
+    # --- commands ---------------------------------------------------------------------------
+
+    def check_low_cmd(self, sample):
+        """(message dict, None) for an acceptable LowCmd sample, (None, reason) otherwise; counts."""
+        self.counts.received += 1
+        try:
+            msg = self._cmd_codec.decode(sample)
+        except DecodeError as e:
+            self.counts.malformed += 1
+            return None, str(e)
+        if tuple(msg["head"]) != LOWCMD_HEAD or msg["level_flag"] != LOWCMD_LEVEL_FLAG:
+            self.counts.bad_header += 1
+            return None, f"header {bytes(msg['head']).hex()} level_flag {msg['level_flag']:#x}"
+        if not self._cmd_crc.check(msg):
+            self.counts.bad_crc += 1
+            return None, f"CRC {msg['crc']:#010x} != {self._cmd_crc.compute(msg):#010x}"
+        if not all(np.all(np.isfinite(msg[k])) for k in ("motor_cmd.q", "motor_cmd.dq", "motor_cmd.kp",
+                                                          "motor_cmd.kd", "motor_cmd.tau")):
+            self.counts.non_finite += 1
+            return None, "non-finite motor command"
+        self.counts.accepted += 1
+        return msg, None
+
+    def poll(self, t: float, timeout: float = 0.0):
+        """Take every LowCmd received since the last poll (waiting up to `timeout` s for one); returns
+        the newest accepted one as a LegCommand (and calls on_leg_command for each), or None."""
+        if timeout > 0.0:
+            self.channel.wait(timeout)
+        newest = None
+        for sample in self.channel.take():
+            msg, _ = self.check_low_cmd(sample)
+            if msg is None:
+                continue
+            newest = leg_command_from_low_cmd(msg, t)
+            with self._lock:
+                self.echo = int(msg["reserve"])
+            if self._on_leg_command is not None:
+                self._on_leg_command(newest)
+        return newest
+
+    # --- state ------------------------------------------------------------------------------
+
+    def publish_state(self, state: RobotState, linear_acceleration_body, joint_torques=None, tick=None):
+        """Publish one LowState: joints (stack order in, Go2 order out), IMU (quaternion w, x, y, z,
+        body-frame gyro and specific force, rpy), foot forces (world z of state.foot_forces, N),
+        the robot tick (ms) and the CRC."""
+        m = self._state
+        m["motor_state.mode"] = motor_order.joints_to_slots(np.full(NUM_JOINTS, MOTOR_MODE_SERVO),
+                                                            dtype=np.uint8)
+        m["motor_state.q"] = motor_order.joints_to_slots(state.joint_positions)
+        m["motor_state.dq"] = motor_order.joints_to_slots(state.joint_velocities)
+        torques = np.zeros(NUM_JOINTS) if joint_torques is None else joint_torques
+        m["motor_state.tau_est"] = motor_order.joints_to_slots(torques)
+        q = np.asarray(state.quaternion, dtype=float)
+        m["imu_state.quaternion"] = [q[3], q[0], q[1], q[2]]
+        m["imu_state.gyroscope"] = quat_to_matrix(q).T @ np.asarray(state.angular_velocity, dtype=float)
+        m["imu_state.accelerometer"] = np.asarray(linear_acceleration_body, dtype=float)
+        m["imu_state.rpy"] = quat_to_rpy(q)
+        fz = np.clip(np.rint(np.asarray(state.foot_forces, dtype=float)[:, 2]), 0, INT16_MAX)
+        m["foot_force"] = motor_order.stack_legs_to_unitree(fz.astype(np.int16))
+        m["foot_force_est"] = m["foot_force"]
+        m["tick"] = (int(round(state.t * 1000.0)) if tick is None else int(tick)) & 0xFFFFFFFF
+        with self._lock:
+            m["reserve"] = self.echo
+        self._state_crc.seal(m)
+        self.channel.write(self._state_codec.encode(m))
+
+    def start_state_loop(self, source, rate_hz: float = 500.0):
+        """Publish `source()` -> (RobotState, accel_body, joint_torques) at rate_hz in a thread."""
+        if self._loop is not None:
+            raise RuntimeError("state loop already running")
+        period = 1.0 / rate_hz
+
+        def run():
+            next_t = time.monotonic()
+            while not self._stop.is_set():
+                state, accel, torques = source()
+                self.publish_state(state, accel, torques)
+                next_t += period
+                delay = next_t - time.monotonic()
+                if delay > 0:
+                    self._stop.wait(delay)
+                else:
+                    next_t = time.monotonic()
+
+        self._stop.clear()
+        self._loop = threading.Thread(target=run, name="go2_lowstate", daemon=True)
+        self._loop.start()
+
+    def close(self):
+        self._stop.set()
+        if self._loop is not None:
+            self._loop.join(timeout=2.0)
+            self._loop = None
+        self.channel.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
