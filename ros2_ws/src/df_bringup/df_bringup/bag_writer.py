@@ -186,10 +186,12 @@ class BagWriter:
             raise BagError(f"topic {topic} was not added to the bag" if not self.closed
                            else f"bag {self.bag_dir} is closed")
         log_time_ns = int(log_time_ns)
+        publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
+        if not (0 <= log_time_ns < 1 << 64 and 0 <= publish_time_ns < 1 << 64):
+            raise BagError(f"{topic}: times must be in [0, 2^64) ns, got log {log_time_ns}, publish {publish_time_ns}")
         info.message_count += 1
         self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=bytes(data),
-                                 publish_time=int(publish_time_ns if publish_time_ns is not None else log_time_ns),
-                                 sequence=info.message_count)
+                                 publish_time=publish_time_ns, sequence=info.message_count)
         self._count += 1
         if self._start is None or log_time_ns < self._start:
             self._start = log_time_ns

@@ -28,13 +28,20 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run_once(writer_thread: bool, topics, count: int, rate: float, work: Path, env: dict) -> dict:
+MODES = {  # name: (take, writer_thread)
+    "poll": ("poll", False), "poll_thread": ("poll", True),
+    "callback": ("callback", False), "callback_thread": ("callback", True),
+}
+
+
+def run_once(mode: str, topics, count: int, rate: float, work: Path, env: dict) -> dict:
     from mcap.reader import make_reader
 
-    bag_dir = work / f"bag_{'thread' if writer_thread else 'callback'}"
+    take, writer_thread = MODES[mode]
+    bag_dir = work / f"bag_{mode}"
     topic_list = [f"{LOAD_TOPICS[k][0]} {LOAD_TOPICS[k][1]}" for k in topics]
     argv = [node_executable("df_bringup", "recorder_node"), "--ros-args", "-p", f"bag_dir:={bag_dir}",
-            "-p", f"writer_thread:={'true' if writer_thread else 'false'}",
+            "-p", f"writer_thread:={'true' if writer_thread else 'false'}", "-p", f"take:={take}",
             "-p", "topics:=[" + ",".join(f"'{t}'" for t in topic_list) + "]"]
     with ManagedProcess(argv, env=env, name="recorder", log_dir=work) as rec:
         if not rec.wait_for_output("recording", 20.0):
@@ -46,6 +53,9 @@ def run_once(writer_thread: bool, topics, count: int, rate: float, work: Path, e
             pub_out = pub.output()
         cpu1 = _cpu_seconds(rec.proc.pid)
         rc = rec.stop()
+        if rc != 0:
+            print(f"recorder exited with {rc}:\n{rec.output()[-3000:]}", file=sys.stderr, flush=True)
+        print(pub_out, file=sys.stderr, flush=True)
     published = json.loads(pub_out.strip().splitlines()[-1])
     delays, recorded, in_order = [], {}, True
     with open(bag_dir / f"{bag_dir.name}_0.mcap", "rb") as f:
@@ -66,7 +76,7 @@ def run_once(writer_thread: bool, topics, count: int, rate: float, work: Path, e
     total = sum(recorded.values())
     d = np.array(delays) if delays else np.zeros(1)
     return {
-        "mode": "writer_thread" if writer_thread else "callback",
+        "mode": mode,
         "topics": len(topics), "rate_hz": rate, "published": count * len(topics), "recorded": total,
         "complete_and_in_order": bool(in_order and total == count * len(topics)),
         "recorder_cpu_s": round(cpu1 - cpu0, 3),
@@ -84,14 +94,14 @@ def main(argv=None) -> int:
     ap.add_argument("--rate", type=float, default=500.0)
     ap.add_argument("--topics", nargs="+", default=["joint_states", "imu", "odom", "foot_contacts", "leg_command"],
                     choices=sorted(LOAD_TOPICS))
-    ap.add_argument("--modes", nargs="+", default=["callback", "thread"], choices=["callback", "thread"])
+    ap.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
     ap.add_argument("--domain", type=int, default=100 + os.getpid() % 100, help="ROS_DOMAIN_ID of the run")
     args = ap.parse_args(argv)
     env = loopback_env(domain_id=args.domain)
     with tempfile.TemporaryDirectory(prefix="df_recorder_bench_") as tmp:
         for mode in args.modes:
             t = time.monotonic()
-            result = run_once(mode == "thread", args.topics, args.count, args.rate, Path(tmp), env)
+            result = run_once(mode, args.topics, args.count, args.rate, Path(tmp), env)
             result["wall_s"] = round(time.monotonic() - t, 1)
             print(json.dumps(result), flush=True)
     return 0

@@ -1,17 +1,28 @@
 """recorder_node: records every stack topic to one rosbag2 MCAP bag per run (bag_writer.py), with the
 trial's metadata inside. Subscriptions are raw (the CDR bytes go to the file without being
-deserialized), reliable, keep-last `queue_depth`; the topic channel is created on its first message
-with the QoS its publishers offer, as `ros2 bag record` does. SIGINT or SIGTERM closes the bag
-(summary, metadata.yaml) before the process exits."""
+deserialized), reliable, keep-last `queue_depth`; a topic's channel is created on its first message
+with the QoS its publishers offer, as `ros2 bag record` does. SIGINT or SIGTERM: what the
+subscriptions still hold is taken, then the bag is closed (summary, metadata.yaml).
+
+Two ways to take messages (parameter `take`, measured in docs/bags.md):
+- "poll" (default): the subscriptions live on a helper node that no executor spins; a timer every
+  `poll_period` takes everything they hold, sorts it by reception time and writes it. One executor
+  wake-up per period instead of one per message: a fraction of the CPU.
+- "callback": one subscription callback per message, as rclpy usually runs.
+Log time is the DDS reception time (system clock) or, with use_sim_time, the sim time when taken. SIGINT/SIGTERM never interrupt a write (StopGuard).
+"""
 
 import importlib
 import json
+import signal
 from functools import partial
 
+import rclpy
 import rclpy.logging
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from df_bringup.bag_writer import DURABILITY, HISTORY, LIVELINESS, RELIABILITY
 from df_bringup.bag_writer import BagWriter, OfferedQos, ThreadedBagWriter
 from df_bringup.msg_definitions import MessageDefinitions
 from df_bringup.recording import RecorderParameters, resolve_bag_dir, trial_metadata
@@ -40,7 +51,6 @@ def _policy(p, allowed):
 
 def offered_qos(profile: QoSProfile) -> OfferedQos:
     """A publisher's QoS, as the graph reports it, in rosbag2's terms."""
-    from df_bringup.bag_writer import DURABILITY, HISTORY, LIVELINESS, RELIABILITY
     return OfferedQos(
         history=_policy(profile.history, HISTORY), depth=int(profile.depth),
         reliability=_policy(profile.reliability, RELIABILITY),
@@ -51,13 +61,49 @@ def offered_qos(profile: QoSProfile) -> OfferedQos:
         avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
 
 
+def _take(sub):
+    """(bytes, message info) of the next message a raw subscription holds, or None. The executor's
+    own take (rclpy's Subscription handle); works after SIGINT has shut the context down."""
+    with sub.handle:
+        return sub.handle.take_message(sub.msg_type, True)
+
+
+class StopGuard:
+    """SIGINT and SIGTERM stop the node with KeyboardInterrupt (run_node then calls close()), but
+    never inside `with guard:`, where a message is between its subscription and the file: there
+    the stop waits for the block's end. Later signals are ignored while the bag is closed."""
+
+    def __init__(self):
+        self._depth = 0
+        self._pending = False
+        self._stopping = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _stop(self):
+        self._stopping = True
+        raise KeyboardInterrupt
+
+    def _on_signal(self, signum, frame):
+        if self._stopping:
+            return
+        if self._depth:
+            self._pending = True
+        else:
+            self._stop()
+
+    def __enter__(self):
+        self._depth += 1
+
+    def __exit__(self, *exc):
+        self._depth -= 1
+        if not self._depth and self._pending and not self._stopping and exc[0] is None:
+            self._stop()
+
+
 class RecorderNode(Node):
     def __init__(self):
-        import os
-        if os.environ.get("DF_EXP_NOPARAM"):
-            super().__init__("recorder_node", start_parameter_services=False)
-        else:
-            super().__init__("recorder_node")
+        super().__init__("recorder_node")
         self.params = declare_dataclass_parameters(self, RecorderParameters())
         log_parameters(self)
         specs = self.params.topic_specs()
@@ -75,7 +121,14 @@ class RecorderNode(Node):
         self._gaps = dict.fromkeys(self._types, 0)
         self._last_seq = {}
         self._clock = self.get_clock()
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._diagnostics = DiagnosticsReporter(self, "recorder")
+        self._guard = StopGuard()
+        poll = self.params.take == "poll"
+        # Polled subscriptions go on a node no executor spins: DDS fills their queues, the timer empties them.
+        self._sub_node = rclpy.create_node(f"{self.get_name()}_subscriptions", namespace=self.get_namespace(),
+                                           context=self.context, use_global_arguments=False,
+                                           start_parameter_services=False, enable_rosout=False) if poll else self
         self._subs = []
         for s in specs:
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params.queue_depth,
@@ -83,25 +136,23 @@ class RecorderNode(Node):
                              else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if s.durability == "transient_local"
                              else DurabilityPolicy.VOLATILE)
-            import os
-            cb = self._on_message_batch if os.environ.get("DF_EXP_BATCH") else self._on_message
-            self._subs.append(self.create_subscription(classes[s.name], s.name, partial(cb, s.name),
-                                                       qos, raw=True))
-        self._sub_by_topic = {s.topic_name: s for s in self._subs}
-        self._timer = self.create_timer(self.params.status_period, self._report)
-        self.get_logger().info(f"recording {len(specs)} topics to {bag_dir}")
+            self._subs.append(self._sub_node.create_subscription(
+                classes[s.name], s.name, partial(self._on_message, s.name), qos, raw=True))
+        if poll:
+            self.create_timer(self.params.poll_period, self._poll)
+        self.create_timer(self.params.status_period, self._report)
+        self.get_logger().info(f"recording {len(specs)} topics to {bag_dir} ({self.params.take})")
 
-    def _on_message_batch(self, topic, data, info):
-        self._on_message(topic, data, info)
-        sub = self._sub_by_topic[topic]
-        for _ in range(self.params.queue_depth):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, True)
-            if taken is None:
-                break
-            self._on_message(topic, *taken)
+    def _log_time(self, info) -> int:
+        if self._sim_time or not info.get("received_timestamp"):
+            return self._clock.now().nanoseconds
+        return info["received_timestamp"]
 
     def _on_message(self, topic, data, info):
+        with self._guard:
+            self._record(topic, data, info, self._log_time(info))
+
+    def _record(self, topic, data, info, log_time):
         if topic not in self._added:
             try:
                 offers = [offered_qos(e.qos_profile) for e in self.get_publishers_info_by_topic(topic)]
@@ -109,15 +160,37 @@ class RecorderNode(Node):
                 offers = []
             self.writer.add_topic(topic, self._types[topic], offers)
             self._added.add(topic)
-        self.writer.write(topic, data, self._clock.now().nanoseconds, info.get("source_timestamp"))
+        self.writer.write(topic, data, log_time, info.get("source_timestamp"))
         self._counts[topic] += 1
-        # A gap in the publisher's sequence numbers is a message lost before this callback (the
-        # subscription queue overflowed). Meaningful where a topic has one publisher (_report).
+        # A gap in the publisher's sequence numbers is a message lost before it was taken (the
+        # subscription queue overflowed). Meaningful where a topic has one publisher (lost_messages).
         seq = info.get("publication_sequence_number")
         last = self._last_seq.get(topic)
         if seq is not None and last is not None and seq > last + 1:
             self._gaps[topic] += seq - last - 1
         self._last_seq[topic] = seq
+
+    def _take_all(self) -> int:
+        """Take what every subscription holds and record it in reception order."""
+        batch = []
+        for sub in self._subs:
+            topic = sub.topic_name
+            for _ in range(self.params.queue_depth):
+                try:
+                    taken = _take(sub)
+                except Exception:  # destroyed: nothing more to take
+                    break
+                if taken is None:
+                    break
+                batch.append((taken[1].get("received_timestamp") or 0, topic, taken[0], taken[1]))
+        batch.sort(key=lambda item: item[0])
+        for received, topic, data, info in batch:
+            self._record(topic, data, info, self._log_time(info))
+        return len(batch)
+
+    def _poll(self):
+        with self._guard:
+            self._take_all()
 
     def lost_messages(self) -> dict:
         """Messages missing from the publishers' sequence, on topics with a single publisher."""
@@ -126,53 +199,48 @@ class RecorderNode(Node):
                 self._gaps[sub.topic_name] = 0  # several publishers interleave their sequences
         return {t: n for t, n in self._gaps.items() if n}
 
+    def _unmatched(self):
+        """Topics with publishers on the graph of which none matched: incompatible QoS."""
+        return [s.topic_name for s in self._subs
+                if s.get_publisher_count() == 0 and self.count_publishers(s.topic_name) > 0]
+
     def _report(self):
         backlog = getattr(self.writer, "backlog", 0)
         lost = self.lost_messages()
+        unmatched = self._unmatched()
         values = {t: n for t, n in self._counts.items() if n}
         values.update({f"lost {t}": n for t, n in lost.items()})
         values["writer_backlog"] = backlog
         values["bag_dir"] = str(self.writer.bag_dir)
         if lost:
             self._diagnostics.report(
-                WARN, f"lost messages on {', '.join(sorted(lost))} before recording them: "
-                      "the recorder does not keep up (raise queue_depth, or record fewer topics)", values)
+                WARN, f"lost messages on {', '.join(sorted(lost))} before recording them: the recorder "
+                      "does not keep up (raise queue_depth, or record fewer topics)", values)
+        elif unmatched:
+            self._diagnostics.report(
+                WARN, f"not recording {', '.join(unmatched)}: its publishers' QoS does not match the "
+                      "recorder's (set best_effort or transient_local in the topics parameter)", values)
         elif backlog > 10 * self.params.queue_depth:
             self._diagnostics.report(WARN, f"bag writer is {backlog} messages behind", values)
         else:
             self._diagnostics.report(OK, "recording", values)
 
-    def _drain(self) -> int:
-        """Take what the subscriptions still hold (received by DDS, not yet called back): after
-        SIGINT the executor has stopped, but the messages acknowledged to publishers are there."""
-        drained = 0
-        for sub in self._subs:
-            topic = sub.topic_name
-            while True:
-                try:
-                    with sub.handle:
-                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                except Exception:  # destroyed or no longer takeable: nothing more to get
-                    break
-                if taken is None:
-                    break
-                self._on_message(topic, *taken)
-                drained += 1
-        return drained
-
     def close(self):
-        """Drain the subscriptions and finish the bag; run_node calls this on SIGINT/SIGTERM
-        before destroying the node (the context is already shut down: log without /rosout)."""
-        drained = self._drain()
+        """Take what the subscriptions still hold and finish the bag. run_node calls this on
+        SIGINT/SIGTERM, after the context has shut down (so: logs without /rosout)."""
+        with self._guard:
+            taken = self._take_all()
         try:
             lost = self.lost_messages()
         except Exception:  # the graph is gone with the context: keep what was counted
             lost = {t: n for t, n in self._gaps.items() if n}
-        self.writer.set_custom_data("df_recorder", json.dumps({"lost_messages": lost, "taken_at_shutdown": drained}))
+        self.writer.set_custom_data("df_recorder", json.dumps({"lost_messages": lost, "taken_at_shutdown": taken}))
         summary = self.writer.close()
         counts = ", ".join(f"{t} {n}" for t, n in summary.topic_message_counts.items())
         rclpy.logging.get_logger("df_bringup.recorder").info(
-            f"bag closed: {summary.bag_dir} ({summary.message_count} messages, {drained} taken at shutdown: {counts})")
+            f"bag closed: {summary.bag_dir} ({summary.message_count} messages, {taken} taken at shutdown: {counts})")
+        if self._sub_node is not self:
+            self._sub_node.destroy_node()
 
 
 def main(args=None):

@@ -35,6 +35,7 @@ DEFAULT_TOPICS = (
 )
 RELIABILITIES = ("reliable", "best_effort")
 DURABILITIES = ("volatile", "transient_local")
+TAKE_MODES = ("poll", "callback")
 _TOPIC_NAME = re.compile(r"^/[A-Za-z0-9_/~{}]*$")
 
 
@@ -78,7 +79,9 @@ class RecorderParameters:
     bag_name: str = "trial"
     trial_metadata: str = ""        # JSON or YAML mapping: gait, duty factor, speed, beam width, seed, ...
     queue_depth: int = 1000         # subscription history depth (reliable, keep last)
-    writer_thread: bool = False     # False: write in the subscription callback; True: queue to a thread
+    take: str = "poll"              # "poll": a timer takes every queued message; "callback": one callback each
+    poll_period: float = 0.01       # [s] between polls (take: poll); queue_depth / rate must exceed it
+    writer_thread: bool = False     # False: write where the message is taken; True: queue to a writer thread
     compression: str = "none"       # MCAP chunk compression: none (rosbag2's default), lz4, zstd
     status_period: float = 1.0      # [s] between diagnostics on /diagnostics
 
@@ -92,6 +95,11 @@ class RecorderParameters:
             raise ValueError(f"topics: a topic is listed twice in {names}")
         if not (isinstance(self.queue_depth, int) and 1 <= self.queue_depth <= 100000):
             raise ValueError(f"queue_depth must be an integer in [1, 100000], got {self.queue_depth!r}")
+        if self.take not in TAKE_MODES:
+            raise ValueError(f"take must be one of {TAKE_MODES}, got {self.take!r}")
+        if not (isinstance(self.poll_period, (int, float)) and math.isfinite(self.poll_period)
+                and 0.001 <= self.poll_period <= 0.5):
+            raise ValueError(f"poll_period must be within [0.001, 0.5] s, got {self.poll_period!r}")
         if self.compression not in COMPRESSION:
             raise ValueError(f"compression must be one of {sorted(COMPRESSION)}, got {self.compression!r}")
         if not (isinstance(self.status_period, (int, float)) and math.isfinite(self.status_period)

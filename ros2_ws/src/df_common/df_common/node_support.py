@@ -40,6 +40,9 @@ def log_parameters(node):
     node.get_logger().info("parameters:\n" + "\n".join(lines))
 
 
+OK, WARN, ERROR = 0, 1, 2
+
+
 class DiagnosticsReporter:
     """Publishes diagnostic_msgs/DiagnosticArray on /diagnostics and logs a status only when its
     level or message changes."""
@@ -57,8 +60,14 @@ class DiagnosticsReporter:
 
         key = (level, message)
         if key != self._last:
+            # rclpy binds a logging call site to one severity, so each level has its own line.
             log = self._node.get_logger()
-            (log.info if level == 0 else log.warning if level == 1 else log.error)(message)
+            if level == OK:
+                log.info(message)
+            elif level == WARN:
+                log.warning(message)
+            else:
+                log.error(message)
             self._last = key
         status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
                                   hardware_id="go2")
@@ -67,8 +76,6 @@ class DiagnosticsReporter:
         arr.header.stamp = stamp if stamp is not None else self._node.get_clock().now().to_msg()
         self._pub.publish(arr)
 
-
-OK, WARN, ERROR = 0, 1, 2
 
 
 def run_node(node_factory, args=None, executor_threads: int = 0) -> int:

@@ -140,7 +140,7 @@ def parse_map(data, source: str = "<map>") -> TerrainMap:
 
 
 def load_map(path) -> TerrainMap:
-    path = Path(path)
+    path = resolve_map_path(path)
     if not path.is_file():
         raise MapError(f"map file not found: {path}")
     try:
@@ -170,3 +170,23 @@ def beam_map_data(width: float, length: float = 3.0, top: float = 0.3,
         "start": {"x": -0.6, "y": 0.0, "yaw": 0.0},
         "goal": {"x": length + 0.35},
     }
+
+
+def resolve_map_path(path) -> Path:
+    """A map path as the user gave it: absolute, or relative to the working directory, to $DF_ROOT
+    (set by scripts/env.sh) or to this source tree's root, so `ros2 run` works from anywhere."""
+    import os
+
+    p = Path(path).expanduser()
+    if p.is_absolute():
+        return p
+    roots = [Path.cwd()]
+    if os.environ.get("DF_ROOT"):
+        roots.append(Path(os.environ["DF_ROOT"]))
+    here = Path(__file__).resolve()
+    if len(here.parents) > 4:
+        roots.append(here.parents[4])      # <root>/ros2_ws/src/df_common/df_common/terrain.py
+    for root in roots:
+        if (root / p).is_file():
+            return root / p
+    return p

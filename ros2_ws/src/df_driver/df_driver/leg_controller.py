@@ -84,7 +84,7 @@ class LegController:
         self._ramp = None            # PoseRamp of stand-up, sit-down or the return to standing
         self._ramp_kind = None
         self._last_t = None
-        self._last_q = self.standing_pose.copy()
+        self._last_q_raw = self.standing_pose.copy()   # last finite measured joints (unclipped)
         self._effective = MODE_PASSIVE
         self._reason = ""
         self._level = LEVEL_OK
@@ -144,7 +144,7 @@ class LegController:
         if self._last_t is not None and t < self._last_t - 1e-9:
             self._time_went_back(t)
         self._last_t = t
-        self._last_q = np.clip(q, self.lower, self.upper)
+        self._last_q_raw = q.copy()
         self._plan_age = t - plan.t0 if plan is not None else math.nan
         self._forces_age = t - forces.t if forces is not None else math.nan
         self._swing_legs = ()
@@ -223,6 +223,11 @@ class LegController:
             self._ramp.restart_if_before(t)
 
     # --- commands --------------------------------------------------------------------------------
+    @property
+    def _last_q(self):
+        """The last finite measured joint positions, within the joint limits."""
+        return np.minimum(np.maximum(self._last_q_raw, self.lower), self.upper)
+
     def _damping_command(self, t):
         return LegCommand(t=t, position=self._last_q.copy(), kd=self.damping_kd.copy(), mode=MODE_DAMPING)
 
@@ -461,9 +466,10 @@ def _state_problem(state) -> str:
     try:
         arrays = (state.position, state.quaternion, state.linear_velocity, state.angular_velocity,
                   state.joint_positions, state.joint_velocities)
-        for a, shape in zip(arrays, _STATE_SHAPES):
-            if not isinstance(a, np.ndarray) or a.shape != shape:
-                return f"robot state malformed (an array of shape {np.shape(a)}, expected {shape})"
+        if tuple(a.shape for a in arrays) != _STATE_SHAPES or state.foot_contact.shape != (NUM_LEGS,):
+            shapes = [np.shape(a) for a in arrays + (state.foot_contact,)]
+            return (f"robot state malformed (shapes {shapes}, expected "
+                    f"{list(_STATE_SHAPES) + [(NUM_LEGS,)]})")
         if not math.isfinite(state.t):
             return "non-finite robot state (time)"
         x = np.concatenate(arrays)
@@ -471,9 +477,6 @@ def _state_problem(state) -> str:
             return "non-finite robot state"
         if float(state.quaternion @ state.quaternion) < 1e-6:
             return "robot state quaternion is zero"
-        fc = state.foot_contact
-        if not isinstance(fc, np.ndarray) or fc.shape != (NUM_LEGS,):
-            return f"foot contacts malformed (shape {np.shape(fc)}, expected (4,))"
     except (TypeError, ValueError, AttributeError) as e:
         return f"robot state malformed ({e})"
     return ""
@@ -502,11 +505,19 @@ def _plan_problem(plan) -> str:
     try:
         for name, shape in (("liftoff_time", (NUM_LEGS,)), ("touchdown_time", (NUM_LEGS,)),
                             ("liftoff_position", (NUM_LEGS, 3)), ("foothold", (NUM_LEGS, 3))):
-            a = getattr(plan, name)
-            if np.shape(a) != shape:
-                return f"plan malformed ({name} has shape {np.shape(a)}, expected {shape})"
-            if not np.all(np.isfinite(a)):
+            a = np.asarray(getattr(plan, name), dtype=float)
+            if a.shape != shape:
+                return f"plan malformed ({name} has shape {a.shape}, expected {shape})"
+            if name.endswith("_time"):
+                # +inf: no swing within the horizon (a standing gait); NaN and -inf are errors
+                if np.isnan(a).any() or (a == -np.inf).any():
+                    return f"plan has non-finite {name}"
+            elif not np.isfinite(a).all():
                 return f"plan has non-finite {name}"
+        lo = np.asarray(plan.liftoff_time, dtype=float)
+        td = np.asarray(plan.touchdown_time, dtype=float)
+        if (td < lo).any() or (np.isfinite(lo) & ~np.isfinite(td)).any():
+            return "plan malformed (a swing ends before it starts, or never)"
         if not math.isfinite(float(plan.swing_apex_height)):
             return "plan has non-finite swing_apex_height"
     except (TypeError, ValueError, AttributeError) as e:

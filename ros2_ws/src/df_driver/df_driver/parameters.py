@@ -121,21 +121,33 @@ class DriverParameters:
 @dataclass
 class DriverNodeParameters:
     """The node's own wiring parameters (not used by the core)."""
-    match_stamps: bool = True          # step only when /joint_states and /odom carry the same stamp
-    #                                    (simulation); false: step on every /joint_states with the latest /odom
-    contacts_timeout: float = 0.05     # [s] wait for /foot_contacts of the same stamp while they arrive this fresh
+    match_stamps: bool = True          # a state is /joint_states + /odom (+ /foot_contacts) of one stamp
+    #                                    (simulation); false: every /joint_states with the latest /odom
+    contacts_timeout: float = 0.05     # [s] wait for /foot_contacts of the stamp while they arrive this fresh
     odom_max_age: float = 0.05         # [s] match_stamps false: older /odom counts as missing
+    synchronous: bool = False          # apply the plan and forces the loop-timing rule names, waiting for
+    #                                    them (synchronous simulation); false: the newest ones
+    control_dt: float = 0.002          # [s] state tick (df_common.loop_timing.LoopTiming)
+    mpc_every: int = 4                 # MPC ticks every N state ticks
+    latency_ticks: int = 1             # plan and forces are applied this many ticks after their state
+    sync_wait_timeout: float = 0.2     # [s] wall time: longest wait for the named plan and forces
     diagnostics_period: float = 1.0    # [s] wall time between periodic /diagnostics
 
     def __post_init__(self):
-        if not isinstance(self.match_stamps, bool):
-            raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
+        for name in ("match_stamps", "synchronous"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         _check("contacts_timeout", self.contacts_timeout, 0.0, 1.0)
         _check("odom_max_age", self.odom_max_age, 0.0, 1.0, lo_open=True)
+        _check("control_dt", self.control_dt, 0.0005, 0.02)
+        for name, lo, hi in (("mpc_every", 1, 100), ("latency_ticks", 0, 100)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
+        _check("sync_wait_timeout", self.sync_wait_timeout, 0.0, 10.0, lo_open=True)
         _check("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)
-        self.contacts_timeout = float(self.contacts_timeout)
-        self.odom_max_age = float(self.odom_max_age)
-        self.diagnostics_period = float(self.diagnostics_period)
+        for name in ("contacts_timeout", "odom_max_age", "control_dt", "sync_wait_timeout", "diagnostics_period"):
+            setattr(self, name, float(getattr(self, name)))
 
     @classmethod
     def from_dict(cls, values: dict) -> "DriverNodeParameters":

@@ -102,8 +102,8 @@ class SwingTracker:
             self._prev = None
             return (float(p1[0]), float(p1[1]), float(p1[2]) - depth), (0.0, 0.0, -self.late_rate), None
         pos, vel = swing_point(self.liftoff_position, p1, self.apex, self.liftoff_time, self.touchdown_time, t)
-        pos = (float(pos[0]), float(pos[1]), float(pos[2]))
-        vel = (float(vel[0]), float(vel[1]), float(vel[2]))
+        pos = pos.tolist()
+        vel = vel.tolist()
         prev = self._prev
         acc = None
         if prev is not None and prev[0] == self.liftoff_time and 0.0 < t - prev[1] <= _MAX_DIFF_STEP:

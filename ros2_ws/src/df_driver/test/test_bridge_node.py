@@ -56,7 +56,7 @@ def state_source():
     return s, np.array([0.0, 0.0, 9.81]), np.zeros(12)
 
 
-def test_bridge_node_publishes_state_forwards_gated_commands_and_e_stops():
+def test_bridge_node_publishes_state_forwards_gated_commands_and_e_stops(monkeypatch):
     from df_msgs.msg import LegCommand as LegCommandMsg
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool
@@ -65,12 +65,16 @@ def test_bridge_node_publishes_state_forwards_gated_commands_and_e_stops():
     env = loopback_env(ros_domain)
     dds = DdsParameters(interface="lo", domain_id=dds_domain, peers=("127.0.0.1",), allow_multicast="false")
     received = []
-    os.environ["ROS_DOMAIN_ID"], os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = str(ros_domain), "LOCALHOST"
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
         with SimulatedGo2Dds(dds, on_leg_command=received.append) as go2, \
-                ManagedProcess(bridge_argv(f"dds.domain_id:={dds_domain}", "gain_ramp_time:=0.05"),
+                ManagedProcess(bridge_argv(f"dds.domain_id:={dds_domain}", "gain_ramp_time:=0.05",
+                                           # watchdog timing is tested in test_bridge_core/_dds; here a
+                                           # loaded machine's scheduling gaps must not trip it
+                                           "watchdog_timeout:=0.25", "watchdog_latch:=false"),
                                env=env, name="go2_bridge_node") as proc:
             go2.start_state_loop(state_source)
             node = rclpy.create_node("bridge_test", context=ctx)

@@ -149,7 +149,7 @@ def test_swing_lands_within_1cm_under_motor_pd_dynamics(model):
         errors.append(np.linalg.norm(foot - target))
     foot = foot_positions_world(model, state_at(t))[0]
     assert np.linalg.norm(foot - plan.foothold[0]) < 0.01
-    assert max(errors) < 0.02
+    assert max(errors) < 0.01
 
 
 def test_early_touchdown_ends_the_swing(model):
@@ -218,8 +218,9 @@ def test_late_touchdown_keeps_reaching_down(model):
 
 def test_stance_rule_agrees_with_the_gait_and_the_plan_contact_schedule(model):
     """The driver's rule (swing while liftoff_time <= t < touchdown_time) on a plan whose swings are
-    timed by the gait gives the gait's stance set (df_common.gait.in_stance with phase
-    gait_phase + (t - t0)/T) and plan.contact[k] at the start of each step k."""
+    timed by the gait gives the gait's stance set at every instant (df_common.gait.in_stance with
+    phase gait_phase + (t - t0)/T), hence plan.contact[k] (df_planner: stance at the step's
+    midpoint t0 + (k + 0.5) dt) at each step's midpoint."""
     ctrl, t0 = _walking(model, use_foot_contacts=False)
     gait = make_gait("walk", 0.75, 0.15)
     T = gait.period
@@ -235,23 +236,38 @@ def test_stance_rule_agrees_with_the_gait_and_the_plan_contact_schedule(model):
             liftoff[leg] = t0 + (gait.duty_factor - lp) * T
         touchdown[leg] = liftoff[leg] + gait.swing_time
     N, dt = 15, 0.02
-    contact = np.array([in_stance(gait, phase0 * T + k * dt, 0.0) for k in range(N)])
+    contact = np.array([in_stance(gait, phase0 * T + (k + 0.5) * dt, 0.0) for k in range(N)])
     plan = Plan(t0=t0, dt=dt, gait=gait, contact=contact, body_reference=np.zeros((N, 12)),
                 foot_positions=np.repeat(feet[None], N, axis=0), liftoff_time=liftoff, touchdown_time=touchdown,
                 liftoff_position=feet, foothold=feet + [0.05, 0, 0], foothold_valid=np.ones(4, bool),
                 swing_apex_height=0.07, gait_phase=phase0)
     forces = _zero_forces(t0)
-    checked = 0
-    for k in range(5):                  # within the plan's freshness
-        t = t0 + k * dt
+    swinging = 0
+    for j in range(50):                 # every tick within the plan's freshness
+        t = t0 + j * TICK
         forces.t = t
         ctrl.step(robot_state(model, t, contact=(True,) * 4), plan, forces)
         driver_stance = np.array([leg not in ctrl.status.swing_legs for leg in range(4)])
         gait_stance = in_stance(gait, plan.gait_phase * T + (t - plan.t0), 0.0)
-        assert np.array_equal(driver_stance, gait_stance), (k, driver_stance, gait_stance)
-        assert np.array_equal(driver_stance, plan.contact[k])
-        checked += int(not driver_stance.all())
-    assert checked > 0, "the test window should contain swinging legs"
+        assert np.array_equal(driver_stance, gait_stance), (t - t0, driver_stance, gait_stance)
+        k = (t - t0) / dt - 0.5
+        if abs(k - round(k)) < 1e-6:      # a step midpoint
+            assert np.array_equal(driver_stance, plan.contact[int(round(k))])
+        swinging += int(not driver_stance.all())
+    assert swinging > 0, "the test window should contain swinging legs"
+
+
+def test_a_standing_plan_without_swings_is_walked_on_all_four_feet(model):
+    """df_planner's standing gait gives liftoff_time = touchdown_time = +inf: no swing, all legs
+    in stance, the MPC's forces applied."""
+    ctrl, t0 = _walking(model)
+    state = robot_state(model, t0)
+    plan = trot_plan(t0, foot_positions_world(model, state), swing_legs=())
+    plan.liftoff_time[:] = np.inf
+    plan.touchdown_time[:] = np.inf
+    cmd = ctrl.step(state, plan, weight_forces(model, t0))
+    assert cmd.mode == MODE_WALK and ctrl.status.swing_legs == () and ctrl.status.reason == ""
+    assert np.all(cmd.torque[2::3] > 1.0)          # knees carry the weight
 
 
 def test_base_attitude_is_accounted_in_swing_targets(model):

@@ -129,6 +129,40 @@ def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 100.0, s
     }
 
 
+def replay(params: MpcParameters, body, problems):
+    """Solve a recorded sequence of problems in order with a fresh MPC (warm starts as in use)."""
+    mpc = CentroidalMpc(params, body)
+    out = []
+    for state, plan in problems:
+        if state.t == 0.0:
+            mpc.reset()
+        out.append(mpc.solve(state, plan))
+    return out, mpc.fallback_count
+
+
+def tolerance_study(horizon: int = 16, iterations: int = 600, rate_hz: float = 100.0, seed: int = 1,
+                    candidates=None, body=None):
+    """One recorded problem sequence (closed loop with the default MPC), solved by each candidate
+    OSQP setting; u0 error against the tight solve of the same problems."""
+    body = body if body is not None else body_model_from_urdf()
+    base = MpcParameters(horizon=horizon)
+    problems, _, _, _ = record_problems(base, body, iterations, rate_hz, seed)
+    tight, _ = replay(MpcParameters(**{**base.__dict__, **TIGHT}), body, problems)
+    reference = np.array([s.forces[0] for s in tight])
+    candidates = candidates or [dict(osqp_eps_abs=e, osqp_eps_rel=e, osqp_check_termination=c)
+                                for e in (1e-3, 5e-4, 3e-4, 2e-4, 1e-4) for c in (5, 10)]
+    rows = []
+    for cand in candidates:
+        params = MpcParameters(**{**base.__dict__, "max_solve_ms": 1000.0, **cand})
+        sols, fallbacks = replay(params, body, problems)
+        err = np.max(np.linalg.norm(np.array([s.forces[0] for s in sols]) - reference, axis=2), axis=1)
+        rows.append({"settings": cand, "iterations": _percentiles([s.iterations for s in sols]),
+                     "solve_ms": _percentiles([s.solve_time_ms for s in sols]),
+                     "total_ms": _percentiles([s.total_time_ms for s in sols]),
+                     "u0_error_N": _percentiles(err), "fallbacks": fallbacks})
+    return rows
+
+
 def _parse_overrides(items):
     out = {}
     names = MpcParameters.__dataclass_fields__
@@ -157,7 +191,20 @@ def main(argv=None):
     parser.add_argument("--rate", type=float, default=100.0, help="MPC rate of the closed loop [Hz]")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", help="override an MpcParameters field")
+    parser.add_argument("--tolerance-study", action="store_true",
+                        help="solve one recorded sequence with several OSQP tolerances (docs/mpc.md)")
     args = parser.parse_args(argv)
+    if args.tolerance_study:
+        for row in tolerance_study(args.horizon or 16, args.iterations, args.rate, args.seed):
+            if args.json:
+                print(json.dumps(row))
+            else:
+                it, t, e = row["iterations"], row["total_ms"], row["u0_error_N"]
+                print(f"{json.dumps(row['settings'])}: iterations p50 {it['p50']:.0f} p99 {it['p99']:.0f}  "
+                      f"total ms p50 {t['p50']:.2f} p99 {t['p99']:.2f}  u0 error N p50 {e['p50']:.3f} "
+                      f"p99 {e['p99']:.3f} max {e['max']:.3f}")
+            sys.stdout.flush()
+        return
     overrides = _parse_overrides(args.set)
     try:
         MpcParameters(**overrides)

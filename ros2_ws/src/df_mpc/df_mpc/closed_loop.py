@@ -133,16 +133,30 @@ class ClosedLoop:
         self.feet = base[None] + self.body_nominal(Rz)
         self.feet[:, 2] = planner.ground
         self.last_plan = None
+        self._stance_before = planner.stance(sim.t)
+        self._next_foothold = self.feet.copy()
 
     def body_nominal(self, Rz):
         return (Rz @ self.planner.stance_offsets.T).T
+
+    def _touch_down(self):
+        """Feet the gait has just put down land on the foothold planned during their swing."""
+        stance = self.planner.stance(self.sim.t)
+        landed = stance & ~self._stance_before
+        if np.any(landed):
+            self.feet[landed] = self._next_foothold[landed]
+        self._stance_before = stance
+        return stance
 
     def run(self, duration: float, pushes=(), on_solve=None, log: ClosedLoopLog = None) -> ClosedLoopLog:
         log = log if log is not None else ClosedLoopLog()
         steps = int(round(duration / self.period))
         for _ in range(steps):
-            state = self.sim.state(self.planner.stance(self.sim.t))
+            self._touch_down()
+            state = self.sim.state(self._stance_before)
             plan = self.planner.plan(state, self.feet)
+            swinging = ~plan.contact[0]
+            self._next_foothold[swinging] = plan.foothold[swinging]
             sol: MpcSolution = self.mpc.solve(state, plan)
             if on_solve is not None:
                 on_solve(state, plan, sol)
@@ -150,13 +164,8 @@ class ClosedLoop:
             log.t.append(state.t), log.base_position.append(state.position)
             log.rpy.append(self.sim.rpy), log.linear_velocity.append(state.linear_velocity)
             log.solutions.append(sol)
-            stance_before = self.planner.stance(self.sim.t)
             for _ in range(self.substeps):
-                stance = self.planner.stance(self.sim.t)
-                landed = stance & ~stance_before
-                if np.any(landed):
-                    self.feet[landed] = plan.foothold[landed]
-                stance_before = stance
+                stance = self._touch_down()
                 push = np.zeros(3)
                 for p in pushes:
                     if p.active(self.sim.t):

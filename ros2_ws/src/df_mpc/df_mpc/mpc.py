@@ -30,6 +30,9 @@ from df_mpc.qp import CentroidalQp, QpResult
 
 
 TWO_PI = 2.0 * math.pi
+import os
+WARM = os.environ.get("WARM", "plain")
+LIN = os.environ.get("LIN", "ref")
 
 
 class MpcInputError(ValueError):
@@ -141,6 +144,17 @@ class CentroidalMpc:
         com_lin = np.empty((n, 3))
         com_lin[0] = com[0]
         com_lin[1:] = ref_com[:-1]
+        if LIN == "prev" and self._last_good is not None:
+            res = self._last_good[3]
+            shift = (state.t - self._last_good[0].t) / dt
+            st = shift + np.arange(n) - 1.0        # predicted CoM at t + k dt: row k-1 at t_prev + k dt
+            j0 = np.minimum(np.maximum(np.floor(st), 0), n - 1).astype(int)
+            w = np.minimum(np.maximum(st - j0, 0.0), 1.0)[:, None]
+            pred = res.states[:, 3:6]
+            p = pred[j0] * (1 - w) + pred[np.minimum(j0 + 1, n - 1)] * w
+            com_lin[1:] = p[1:]
+        elif LIN == "extrap":
+            com_lin[1:] = com[0] + com_vel[0] * (dt * np.arange(1, n))[:, None]
         return Linearization(x0, ref, yaw_lin, feet - com_lin[:, None, :], contact, feet)
 
     # --- solve ----------------------------------------------------------------------------------
@@ -152,6 +166,13 @@ class CentroidalMpc:
         self.check_inputs(state, plan)
         lin = self.linearize(state, plan)
         self.qp.update(lin.x0, lin.reference, lin.yaw, lin.lever_arms, lin.contact)
+        if self._last_good is not None:
+            # OSQP's implicit warm start keeps its old slack A z, which no longer fits the new
+            # bounds; starting from (z, y) recomputes it and halves the iterations.
+            if WARM == "shift":
+                self.qp.warm_start_shifted(self._last_good[3], (state.t - self._last_good[0].t) / self.dt)
+            elif WARM == "plain":
+                self.qp.warm_start(self._last_good[1], self._last_good[2])
         # The first solve has nothing to fall back to: it gets no time limit (only max_iter).
         self.qp.set_time_limit(None if self._last_good is None else self.params.max_solve_ms * 1e-3)
         res = self.qp.solve()
@@ -163,7 +184,7 @@ class CentroidalMpc:
                               predicted_state=self._to_base(res.states), solve_time_ms=res.solve_time_s * 1e3,
                               iterations=res.iterations, status=res.status, fallback=False,
                               fallback_count=self.fallback_count, plan_t0=plan.t0)
-            self._last_good = (sol, res.z, res.y)
+            self._last_good = (sol, res.z, res.y, res)
         else:
             sol = self._fallback(state, plan, lin, res)
         sol.total_time_ms = (time.perf_counter() - t_start) * 1e3
@@ -189,7 +210,7 @@ class CentroidalMpc:
         if self._last_good is None:
             raise MpcSolveError(f"OSQP gave '{reason}' with no previous solution to fall back to: "
                                 "no forces computed")
-        last, z, y = self._last_good
+        last, z, y, _ = self._last_good
         shift = int(math.floor((state.t - last.t) / self.dt + 1e-6))
         if shift >= self.horizon or shift < 0:
             raise MpcSolveError(f"OSQP gave '{reason}' and the last solution ({last.t:.3f} s) does not "

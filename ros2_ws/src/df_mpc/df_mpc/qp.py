@@ -88,6 +88,7 @@ class CentroidalQp:
         contact = np.ones((n, NUM_LEGS), dtype=bool)
         self._set_bounds(np.zeros(n * NS), contact)
         self._x_ref = np.zeros((n, NS))
+        self._steps = np.arange(n, dtype=float)
         self._osqp.setup(P, self._q, A, self._l, self._u, **settings)
         self._time_limit = None
 
@@ -194,6 +195,26 @@ class CentroidalQp:
 
     def warm_start(self, z, y):
         self._osqp.warm_start(x=z, y=y)
+
+    def warm_start_shifted(self, previous: "QpResult", shift: float):
+        """Start from a previous solution moved `shift` steps later in time (rows interpolated,
+        the last one held), its states re-expressed against the current reference."""
+        n = self.horizon
+        steps = shift + self._steps
+        j0 = np.minimum(np.floor(steps), n - 1).astype(int)
+        j1 = np.minimum(j0 + 1, n - 1)
+        w = np.minimum(steps - j0, 1.0)[:, None]
+        z, y = previous.z, previous.y
+        states = previous.states
+        e = states[j0] * (1.0 - w) + states[j1] * w - self._x_ref
+        u = z[self.n_x:].reshape(n, NU)
+        u = u[j0] * (1.0 - w) + u[j1] * w
+        yd = y[:self.n_dyn].reshape(n, NS)
+        yd = yd[j0] * (1.0 - w) + yd[j1] * w
+        yf = y[self.n_dyn:].reshape(n, NUM_LEGS * ROWS_PER_FOOT)
+        yf = yf[j0] * (1.0 - w) + yf[j1] * w
+        self._osqp.warm_start(x=np.concatenate((e.reshape(-1), u.reshape(-1))),
+                              y=np.concatenate((yd.reshape(-1), yf.reshape(-1))))
 
     def solve(self) -> QpResult:
         res = self._osqp.solve(raise_error=False)

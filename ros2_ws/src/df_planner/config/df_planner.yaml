@@ -9,8 +9,8 @@ planner_node:
     control_dt: 0.002               # state tick [s] (df_common.loop_timing)
     mpc_every: 4                    # plan on every 4th state tick: 125 Hz of sim time
     match_stamps: true              # plan when /odom and /joint_states of one tick have both arrived (sim)
-    cmd_vel_timeout: 0.5            # an older /cmd_vel counts as a zero twist [s, sim time]
-    max_state_age: 0.1              # no plan from a state older than this [s, sim time]
+    max_odom_skew: 0.02             # match_stamps false (hardware): /odom at most this far from /joint_states [s]
+    cmd_vel_timeout: 0.5            # an older /cmd_vel counts as a zero twist [s of state time]
     diagnostics_period: 1.0         # /diagnostics period [s, wall time]
     frame_id: "odom"
     # --- gait (design.md): swing time fixed, period T = swing_time / (1 - duty_factor)

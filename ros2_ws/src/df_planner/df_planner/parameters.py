@@ -99,8 +99,8 @@ class NodeParameters:
     control_dt: float = 0.002          # [s] state tick (df_common.loop_timing.LoopTiming)
     mpc_every: int = 4                 # plan on every N-th state tick: 125 Hz of sim time at 2 ms
     match_stamps: bool = True          # plan only when /odom and /joint_states carry the same stamp (sim)
-    cmd_vel_timeout: float = 0.5       # [s] sim time: an older /cmd_vel counts as a zero twist
-    max_state_age: float = 0.1         # [s] sim time: no plan from a state older than this
+    max_odom_skew: float = 0.02        # [s] match_stamps false: /odom at most this far from /joint_states
+    cmd_vel_timeout: float = 0.5       # [s] of state time: an older /cmd_vel counts as a zero twist
     diagnostics_period: float = 1.0    # [s] wall time between /diagnostics messages
     frame_id: str = "odom"
 
@@ -116,7 +116,7 @@ class NodeParameters:
         if not isinstance(self.match_stamps, bool):
             raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
         _check_number("cmd_vel_timeout", self.cmd_vel_timeout, 0.0, 10.0, lo_open=True)
-        _check_number("max_state_age", self.max_state_age, 0.0, 10.0, lo_open=True)
+        _check_number("max_odom_skew", self.max_odom_skew, 0.0, 1.0, lo_open=True)
         _check_number("diagnostics_period", self.diagnostics_period, 0.05, 60.0)
         if not isinstance(self.frame_id, str) or not self.frame_id:
             raise ValueError(f"frame_id must be a non-empty string, got {self.frame_id!r}")

@@ -36,6 +36,25 @@ from df_planner.terrain_msgs import map_text_msg, occupancy_grid_msg, twist_from
 ZERO_TWIST = (0.0, 0.0, 0.0)
 
 
+class _Diagnostics(DiagnosticsReporter):
+    """DiagnosticsReporter, logging each level from its own call site: rclpy refuses a logging call
+    site whose severity changes ("Logger severity cannot be changed between calls"), which
+    node_support's single `(log.info if ... else log.warning ...)(message)` hits on the first change
+    from OK to WARN. Remove once df_common.node_support logs per level."""
+
+    def report(self, level, message, values=None, stamp=None):
+        if (level, message) != self._last:
+            log = self._node.get_logger()
+            if level == OK:
+                log.info(message)
+            elif level == WARN:
+                log.warning(message)
+            else:
+                log.error(message)
+            self._last = (level, message)
+        super().report(level, message, values, stamp)
+
+
 def _stamp_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
@@ -58,7 +77,7 @@ class PlannerNode(Node):
         self.pub_plan = self.create_publisher(PlanMsg, "/plan", reliable)
         self.pub_map = self.create_publisher(String, "/terrain/map", latched)
         self.pub_grid = self.create_publisher(OccupancyGrid, "/terrain/traversability", latched)
-        self.diagnostics = DiagnosticsReporter(self, "df_planner: planner")
+        self.diagnostics = _Diagnostics(self, "df_planner: planner")
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, reliable)
         self.create_subscription(Odometry, "/odom", self._on_odom, reliable)
         self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, reliable)
@@ -72,9 +91,9 @@ class PlannerNode(Node):
         self._odom = None
         self._contacts = None
         self._twist = ZERO_TWIST
-        self._twist_time = None          # sim time the last valid /cmd_vel arrived
+        self._twist_time = None          # state time at which the last valid /cmd_vel arrived
         self._twist_note = "no /cmd_vel yet: zero twist"
-        self._last_state_t = 0.0
+        self._latest_state_t = None
         self._last_block = None          # MPC tick block of the last plan
         self._level, self._message = OK, "waiting for /joint_states and /odom"
         self._plans = 0
@@ -94,6 +113,7 @@ class PlannerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_joint_state(self, msg):
         self._joint_state = msg
+        self._latest_state_t = _stamp_ns(msg.header.stamp) * 1e-9
         self._try_plan()
 
     def _on_odom(self, msg):
@@ -104,10 +124,11 @@ class PlannerNode(Node):
         self._contacts = msg
 
     def _on_cmd_vel(self, msg):
-        now = max(self.get_clock().now().nanoseconds * 1e-9, self._last_state_t)
+        # Its age is measured in the states' time base (sim time, or the robot's), from the newest
+        # state seen when it arrived (or from the next one).
         try:
             self._twist = tuple(validate_twist(twist_from_msg(msg)).tolist())
-            self._twist_time = now
+            self._twist_time = self._latest_state_t
             self._twist_note = ""
         except TwistError as e:
             self._twist = ZERO_TWIST
@@ -150,18 +171,17 @@ class PlannerNode(Node):
         if self.config.match_stamps and odom_ns != t_ns:
             return                        # the other half of this tick has not arrived yet
         t = t_ns * 1e-9
-        self._last_state_t = t
-        if abs(t - odom_ns * 1e-9) > self.config.max_state_age:
-            self._report(WARN, f"/odom is {abs(t - odom_ns * 1e-9):.3f} s apart from /joint_states "
-                               f"(max {self.config.max_state_age:.3f}): not planning")
-            return
-        now = self.get_clock().now().nanoseconds * 1e-9
-        if now - t > self.config.max_state_age:
-            self._report(WARN, f"robot state is {now - t:.3f} s old (max {self.config.max_state_age:.3f}): "
-                               "not planning")
+        skew = abs(t - odom_ns * 1e-9)
+        if skew > self.config.max_odom_skew:
+            self._report(WARN, f"/odom is {skew:.3f} s apart from /joint_states (max "
+                               f"{self.config.max_odom_skew:.3f}): not planning")
             return
         self._last_block = block
         twist, twist_note = self._twist, self._twist_note
+        if self._twist_time is None and self._twist != ZERO_TWIST:
+            self._twist_time = t
+        elif self._twist_time is not None and t < self._twist_time:
+            self._twist_time = t              # the state clock went back (a simulator reset)
         if self._twist_time is not None and t - self._twist_time > self.config.cmd_vel_timeout:
             twist = ZERO_TWIST
             twist_note = (f"/cmd_vel is {t - self._twist_time:.2f} s old (max {self.config.cmd_vel_timeout:.2f}): "

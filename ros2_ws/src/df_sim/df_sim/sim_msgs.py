@@ -1,10 +1,11 @@
-"""Messages of df_sim's own making: /sim/status (df_msgs/SimStatus), and the IMU reading in the
-form df_common.msg_conversions.imu_msg takes. The robot-state messages come from
+"""Messages of df_sim's own making: /sim/status (df_msgs/SimStatus), /diagnostics arrays, and the
+IMU reading in the form df_common.msg_conversions.imu_msg takes. The robot-state messages come from
 df_common.msg_conversions, shared with the Unitree bridge."""
 
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from df_common.msg_conversions import time_to_msg
 from df_common.rotations import quat_to_matrix
 from df_msgs.msg import SimStatus
@@ -36,3 +37,13 @@ def imu_as_state(state, imu: ImuReading):
     df_common.msg_conversions.imu_msg(state, linear_acceleration_body)."""
     return replace(state, t=imu.t, quaternion=imu.orientation,
                    angular_velocity=quat_to_matrix(imu.orientation) @ imu.angular_velocity)
+
+
+def diagnostic_array(t: float, level: int, message: str, values: dict) -> DiagnosticArray:
+    """One DiagnosticStatus "df_sim: simulation" (level 0 OK, 1 WARN, 2 ERROR) stamped with sim time t."""
+    status = DiagnosticStatus(level=bytes([level]), name="df_sim: simulation", message=message,
+                              hardware_id="df_sim")
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = time_to_msg(t)
+    return array

@@ -17,30 +17,64 @@ import time
 
 import rclpy
 from df_common import msg_conversions as conv
-from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, declare_dataclass_parameters, \
-    log_parameters
+from diagnostic_msgs.msg import DiagnosticArray
+from df_common.node_support import ERROR, OK, WARN, declare_dataclass_parameters, log_parameters
 from df_common.terrain import MapError, load_map
 from df_msgs.msg import FootContacts, LegCommand, SimStatus
 from df_msgs.srv import ResetSim
 from nav_msgs.msg import Odometry
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 from df_sim import render
 from df_sim.pacing import CommandMatcher, RealtimeFactor, RealtimePacer
 from df_sim.params import SimNodeParameters, SimParameters
-from df_sim.sim_msgs import imu_as_state, sim_status_msg
+from df_sim.sim_msgs import diagnostic_array, imu_as_state, sim_status_msg
 
 # rclpy's own /clock subscription is best effort, depth 1.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
+# Services and parameter requests are served every this many wall seconds (an executor
+# spin_once costs 0.3-0.9 ms with rclpy; /leg_command has a wait set of its own).
+SERVICE_PERIOD = 0.02
+
+
 def _stamp_key(stamp):
     return (int(stamp.sec), int(stamp.nanosec))
+
+
+class _SubscriptionWaiter:
+    """Waits on one subscription (and SIGINT) without an executor, as rclpy's own
+    wait_for_message does: far cheaper per message than spin_once at 500 Hz."""
+
+    def __init__(self, node, subscription):
+        self._sub = subscription
+        self._sigint = SignalHandlerGuardCondition(context=node.context)
+        self._wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, node.context.handle)
+
+    def take(self):
+        with self._sub.handle:
+            info = self._sub.handle.take_message(self._sub.msg_type, self._sub.raw)
+        return None if info is None else info[0]
+
+    def wait(self, timeout: float) -> None:
+        """Return when a message is ready, on SIGINT, or after timeout seconds."""
+        ws = self._wait_set
+        ws.clear_entities()
+        with self._sub.handle, self._sigint.handle:
+            ws.add_subscription(self._sub.handle)
+            ws.add_guard_condition(self._sigint.handle)
+            ws.wait(max(0, int(timeout * 1e9)))
+
+    def destroy(self) -> None:
+        self._sigint.destroy()
 
 
 class SimNode(Node):
@@ -64,11 +98,13 @@ class SimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, "/odom", 10)
         self.pub_feet = self.create_publisher(FootContacts, "/foot_contacts", 10)
         self.pub_status = self.create_publisher(SimStatus, "/sim/status", 10)
-        self.diagnostics = DiagnosticsReporter(self, "df_sim: simulation")
-        self.create_subscription(LegCommand, "/leg_command", self._on_leg_command, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.sub_command = self.create_subscription(LegCommand, "/leg_command", self._on_leg_command, 10)
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
+        self._commands = _SubscriptionWaiter(self, self.sub_command)
+        self._next_service = 0.0
 
         self.matcher = CommandMatcher()
         self.rtf = RealtimeFactor(window=1.0)
@@ -155,9 +191,17 @@ class SimNode(Node):
 
     def _report(self, level: int, message: str) -> None:
         """Log and publish a diagnostic when the level or message changes."""
-        if (level, message) != self._last_report:
-            self._last_report = (level, message)
-            self._publish_diagnostics()
+        if (level, message) == self._last_report:
+            return
+        self._last_report = (level, message)
+        # One call site per severity: rclpy refuses to change a call site's severity.
+        if level == OK:
+            self.get_logger().info(message)
+        elif level == WARN:
+            self.get_logger().warning(message)
+        else:
+            self.get_logger().error(message)
+        self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
         st = self.sim.status()
@@ -170,31 +214,31 @@ class SimNode(Node):
             "accepted_commands": st.accepted_commands, "rejected_commands": st.rejected_commands,
             "stale_commands": self.stale_commands, "stalls": self.stalls, "seed": st.seed,
             "push_force": " ".join(f"{v:.1f}" for v in st.push_force)}
-        self.diagnostics.report(level, message, values, stamp=conv.time_to_msg(st.t))
+        self.pub_diag.publish(diagnostic_array(st.t, level, message, values))
         self._next_diag = time.monotonic() + self.config.diagnostics_period
 
     def _after_tick(self) -> None:
         self._ticks += 1
         self._publish_state()
-        st = self.sim.status()
-        if st.fallen and not self._was_fallen:
+        fall = self.sim.fall_status()
+        now = time.monotonic()
+        if fall.fallen and not self._was_fallen:
             self._was_fallen = True
-            self.get_logger().warning(f"robot fell at t={st.fall_time:.3f} s: {st.fall_reason}")
+            self.get_logger().warning(f"robot fell at t={fall.time:.3f} s: {fall.reason}")
             self._publish_status()
         elif self._ticks % self._status_every == 0:
+            self.rtf.update(now, self.sim.time)
             self._publish_status()
         if self.sim.last_rejection != self._last_rejection:
             self._last_rejection = self.sim.last_rejection
             if self._last_rejection:
                 self.get_logger().warning(f"{self._last_rejection} (previous command kept; "
                                           f"{self.sim.rejected_commands} rejected since reset)")
-        now = time.monotonic()
-        self.rtf.update(now, self.sim.time)
         if not self.config.synchronous:
-            if st.watchdog_active:
+            if self.sim.watchdog_active:
                 self._report(WARN, f"no leg command for {self.sim_params.watchdog_timeout:.2f} s: "
                                      "watchdog damping (kp 0)")
-            elif st.holding:
+            elif self.sim.holding:
                 self._report(WARN, "waiting for the first leg command (robot held at the start pose)")
             else:
                 self._report(OK, "running in real time")
@@ -207,26 +251,51 @@ class SimNode(Node):
             self._next_view = now + 1.0 / 60.0
 
     # ------------------------------------------------------------------ loops
-    def _spin_until(self, deadline: float) -> None:
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            self.executor_.spin_once(timeout_sec=remaining)
-        self.executor_.spin_once(timeout_sec=0.0)
+    def _serve_others(self) -> None:
+        """Services (/sim/reset) and parameter requests, every SERVICE_PERIOD wall seconds."""
+        now = time.monotonic()
+        if now >= self._next_service:
+            self._next_service = now + SERVICE_PERIOD
+            self.executor_.spin_once(timeout_sec=0.0)
+
+    def _receive_commands(self, timeout: float) -> bool:
+        """Hand every /leg_command message waiting to _on_leg_command; if there is none, wait up to
+        timeout seconds for one. True when at least one arrived."""
+        got = False
+        for attempt in range(2):
+            while True:
+                msg = self._commands.take()
+                if msg is None:
+                    break
+                self._on_leg_command(msg)
+                got = True
+            if got or attempt == 1 or timeout <= 0:
+                return got
+            self._commands.wait(min(timeout, SERVICE_PERIOD))
+        return got
 
     def run(self) -> None:
-        self._publish_state()
-        self._publish_status()
-        if self.config.synchronous:
-            self._run_synchronous()
-        else:
-            self._run_realtime()
+        try:
+            self._publish_state()
+            self._publish_status()
+            if self.config.synchronous:
+                self._run_synchronous()
+            else:
+                self._run_realtime()
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+            # SIGINT shut the context down in the middle of a tick: a normal stop.
 
     def _run_realtime(self) -> None:
         pacer = RealtimePacer(max_lag=0.1)
         while rclpy.ok():
-            self._spin_until(pacer.deadline(time.monotonic(), self.sim.time + self.dt))
+            due = pacer.deadline(time.monotonic(), self.sim.time + self.dt)
+            while rclpy.ok():
+                self._receive_commands(due - time.monotonic())
+                self._serve_others()
+                if time.monotonic() >= due:
+                    break
             self.sim.step_control()
             self._after_tick()
 
@@ -246,7 +315,7 @@ class SimNode(Node):
                     self.stalls += 1
                     if self.sim.holding:
                         self._report(WARN, "waiting for the first leg command (robot held at the start "
-                                             "pose); sim clock runs on in real time meanwhile")
+                                           "pose); sim clock runs on in real time meanwhile")
                     else:
                         self._report(ERROR, (
                             f"stack stalled: no leg command for the state at t={self.sim.time:.3f} s within "
@@ -274,7 +343,8 @@ class SimNode(Node):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 return None
-            self.executor_.spin_once(timeout_sec=min(remaining, 0.1))
+            self._receive_commands(remaining)
+            self._serve_others()
         return None
 
     def close(self) -> None:
@@ -288,6 +358,7 @@ class SimNode(Node):
         if self.viewer is not None:
             self.viewer.close()
             self.viewer = None
+        self._commands.destroy()
 
 
 def main(args=None):

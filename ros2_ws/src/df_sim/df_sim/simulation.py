@@ -147,10 +147,12 @@ class Go2Simulation:
         """Take a leg command; returns (accepted, reason). Non-finite values, wrong sizes or negative
         gains are refused (and counted); the previous command stays in force."""
         try:
-            stacked = np.array([getattr(cmd, name) for name in _COMMAND_FIELDS], dtype=float)
-            if stacked.shape != (len(_COMMAND_FIELDS), NUM_JOINTS):
-                sizes = {n: np.shape(getattr(cmd, n)) for n in _COMMAND_FIELDS}
-                raise ValueError(f"every field needs {NUM_JOINTS} values, got shapes {sizes}")
+            rows = [getattr(cmd, name) for name in _COMMAND_FIELDS]
+            sizes = [np.shape(r) for r in rows]
+            if any(size != (NUM_JOINTS,) for size in sizes):
+                shapes = ", ".join(f"{n} {size}" for n, size in zip(_COMMAND_FIELDS, sizes))
+                raise ValueError(f"every field needs {NUM_JOINTS} values, got shapes {shapes}")
+            stacked = np.array(rows, dtype=float)
             if not np.isfinite(stacked).all():
                 bad = [n for n, row in zip(_COMMAND_FIELDS, stacked) if not np.isfinite(row).all()]
                 raise ValueError(f"non-finite values in {', '.join(bad)}")
@@ -268,10 +270,15 @@ class Go2Simulation:
             joint_velocities=qvel[sc.joint_dof],
             foot_contact=contact,
             foot_forces=forces)
-        site_R = d.site_xmat[sc.imu_site].reshape(3, 3)
-        acc_site = d.sensordata[sc.accelerometer_adr:sc.accelerometer_adr + 3]
+        if self._holding:
+            # Held still at the start pose: the IMU reads gravity's reaction, as at rest.
+            acceleration = R.T @ -self.model.opt.gravity
+        else:
+            site_R = d.site_xmat[sc.imu_site].reshape(3, 3)
+            acc_site = d.sensordata[sc.accelerometer_adr:sc.accelerometer_adr + 3]
+            acceleration = R.T @ (site_R @ acc_site)
         self._true_imu = ImuReading(t=self.time, orientation=quaternion.copy(), angular_velocity=omega_body,
-                                    linear_acceleration=R.T @ (site_R @ acc_site))
+                                    linear_acceleration=acceleration)
 
     def _publish(self) -> None:
         state, imu = self._delay.push((self._true_state, self._true_imu))
@@ -287,6 +294,10 @@ class Go2Simulation:
     def true_state(self) -> RobotState:
         """Ground truth now, for scoring and tests."""
         return self._true_state
+
+    def true_imu(self) -> ImuReading:
+        """The IMU reading without noise or latency."""
+        return self._true_imu
 
     def fall_status(self) -> FallStatus:
         return self._falls.status

@@ -139,7 +139,7 @@ class SimulatedGo2Dds:
         m["imu_state.gyroscope"] = quat_to_matrix(q).T @ np.asarray(state.angular_velocity, dtype=float)
         m["imu_state.accelerometer"] = np.asarray(linear_acceleration_body, dtype=float)
         m["imu_state.rpy"] = quat_to_rpy(q)
-        fz = np.clip(np.rint(np.asarray(state.foot_forces, dtype=float)[:, 2]), 0, INT16_MAX)
+        fz = np.clip(np.rint(np.nan_to_num(np.asarray(state.foot_forces, dtype=float)[:, 2])), 0, INT16_MAX)
         m["foot_force"] = motor_order.stack_legs_to_unitree(fz.astype(np.int16))
         m["foot_force_est"] = m["foot_force"]
         m["tick"] = (int(round(state.t * 1000.0)) if tick is None else int(tick)) & 0xFFFFFFFF

@@ -1,5 +1,6 @@
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from df_common.terrain import beam_map_data, load_map, parse_map
@@ -29,12 +30,15 @@ def stand():
     return StandController()
 
 
-def run_stand(sim, controller, ticks):
-    """Step `ticks` control ticks answering every state with the stand command; returns base z."""
-    import numpy as np
-    z = np.empty(ticks)
-    for k in range(ticks):
-        sim.set_command(controller.command(sim.robot_state()))
-        sim.step_control()
-        z[k] = sim.true_state().position[2]
-    return z
+@pytest.fixture(scope="session")
+def run_stand(stand):
+    def run(sim, ticks):
+        """Step `ticks` control ticks answering every state with the stand command; returns the
+        base height after each."""
+        z = np.empty(ticks)
+        for k in range(ticks):
+            sim.set_command(stand.command(sim.robot_state()))
+            sim.step_control()
+            z[k] = sim.true_state().position[2]
+        return z
+    return run

@@ -82,25 +82,25 @@ def test_robot_geoms_do_not_collide_with_their_own_trunk_or_leg(scene):
     assert all(collide(a, b) for a in fl for b in fr)       # left and right legs can touch
 
 
-def test_standing_on_the_beam_scene_only_the_foot_spheres_touch(beam_map, stand):
+def test_standing_on_the_beam_scene_only_the_foot_spheres_touch(beam_map, run_stand):
     from df_sim.simulation import Go2Simulation
-    from conftest import run_stand
 
     sim = Go2Simulation(beam_map, SimParameters())
-    run_stand(sim, stand, 250)
-    d = sim.data
-    touching = {int(g) for pair in d.contact.geom[:d.ncon] for g in pair if sim.scene.geom_kind[g] != 1
-                and sim.scene.geom_kind[g] != 2}
-    assert touching == set(sim.scene.foot_geoms.tolist())
+    run_stand(sim, 250)
+    m, d = sim.model, sim.data
+    robot_geoms = {int(g) for pair in d.contact.geom[:d.ncon] for g in pair if m.geom_bodyid[g] != 0}
+    assert robot_geoms == set(sim.scene.foot_geoms.tolist())
     # The lower calf meshes clear the platform by more than a centimetre in the standing pose.
-    clearance = []
-    for g in range(sim.model.ngeom):
-        if sim.model.geom(g).name.endswith("calf_mesh1"):
-            mujoco.mj_geomDistance(sim.model, d, g, 1, 1.0, None)   # noqa: placeholder call for API presence
-            clearance.append(mujoco.mj_geomDistance(sim.model, d, g, 1, 1.0, None))
+    platform = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "start_platform")
+    calves = [g for g in range(m.ngeom) if m.geom(g).name.endswith("calf_mesh1")]
+    clearance = [mujoco.mj_geomDistance(m, d, g, platform, 1.0, None) for g in calves]
     assert len(clearance) == 4 and min(clearance) > 0.01
 
 
-def test_spec_xml_round_trips_for_debugging():
-    xml = go2_spec(SimParameters()).to_xml()
-    assert "<freejoint" in xml and "FL_foot_sphere" in xml and 'cone="elliptic"' in xml
+def test_spec_xml_round_trips_for_debugging(scene):
+    spec = go2_spec(SimParameters())
+    reloaded = mujoco.MjModel.from_xml_string(spec.to_xml())
+    original = spec.compile()
+    assert (reloaded.nq, reloaded.nv, reloaded.nu, reloaded.ngeom) == (19, 18, 12, original.ngeom)
+    assert reloaded.body_mass.sum() == pytest.approx(original.body_mass.sum(), abs=1e-12)
+    assert reloaded.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC

@@ -2,12 +2,13 @@
 
 The controller side (this process) sends LowCmd samples (struct codec + CRC) at --rate with a
 sequence number in LowCmd.reserve; the simulated Go2 (df_sim.unitree_dds in a child process,
-a trivial standing state) checks each command's header and CRC and answers at once with a
-LowState that echoes the number in LowState.reserve. Round-trip time = echo received - command
+a trivial standing state) checks each command's header and CRC and answers each accepted one at
+once with a LowState that echoes the number in LowState.reserve. Round-trip time = echo received - command
 written, so it is transport + encode/decode/CRC on both sides, not the 2 ms control period.
 
     df_bridge_bench --json [--duration 5] [--rate 500] [--domain-id 181]
-prints {"rtt_ms": {"p50": .., "p99": ..}, "sent": n, "received": m, ...}.
+prints {"rtt_ms": {"p50": .., "p99": ..}, "sent": n, "received": m, ..., "codec_us": {...}}, the last
+being median microseconds per message of this codec, the CRC and cyclonedds-python's serializer.
 Loopback only: interface lo, multicast off, peer 127.0.0.1.
 """
 
@@ -43,10 +44,15 @@ def run_robot_side(domain_id: int, max_seconds: float) -> int:
         print("robot side ready", flush=True)
         deadline = time.monotonic() + max_seconds
         try:
-            while time.monotonic() < deadline:
-                if go2.poll(time.monotonic(), timeout=0.05) is not None:
-                    state.t = time.monotonic()
-                    go2.publish_state(state, accel)
+            while time.monotonic() < deadline:       # answer every accepted command, not only the newest
+                if not go2.channel.wait(0.05):
+                    continue
+                for sample in go2.channel.take():
+                    msg, _ = go2.check_low_cmd(sample)
+                    if msg is not None:
+                        go2.echo = int(msg["reserve"])
+                        state.t = time.monotonic()
+                        go2.publish_state(state, accel)
         except KeyboardInterrupt:
             pass
         print(json.dumps({"robot_counts": go2.counts.__dict__}), flush=True)
@@ -105,13 +111,41 @@ def run_bench(duration: float, rate: float, domain_id: int, match_timeout: float
                 t_tx = sent_at.pop(echo, None)
                 if t_tx is not None:
                     rtts.append((t_rx - t_tx) * 1e3)
-        robot_out = robot.output()
+    robot_out = robot.log_path.read_text(errors="replace")     # after it stopped and printed its counts
     rtt = np.array(rtts) if rtts else np.array([np.nan])
     return {"rtt_ms": {"p50": round(float(np.percentile(rtt, 50)), 3), "p99": round(float(np.percentile(rtt, 99)), 3),
                        "max": round(float(np.max(rtt)), 3)},
             "sent": seq, "received": len(rtts), "rate_hz": rate, "duration_s": duration,
             "lowcmd_encode_crc_us_p50": round(float(np.median(encode_us)), 1) if encode_us else None,
             "robot_side": _last_json(robot_out)}
+
+
+def codec_costs(n: int = 300) -> dict:
+    """Median microseconds per message: this codec (and the CRC) vs cyclonedds-python's serializer."""
+    from df_driver.unitree import idl_types
+    from df_driver.unitree.crc import low_state_crc
+    from df_driver.unitree.layout import LOW_CMD, LOW_STATE
+
+    def median_us(fn):
+        times = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        return round(float(np.median(times)) * 1e6, 1)
+
+    out = {}
+    for name, codec, crc, struct, cls in (("LowCmd", low_cmd_codec(), low_cmd_crc(), LOW_CMD, idl_types.LowCmd_),
+                                          ("LowState", low_state_codec(), low_state_crc(), LOW_STATE,
+                                           idl_types.LowState_)):
+        msg = codec.new_message()
+        sample = codec.encode(msg)
+        idl = idl_types.to_idl(struct, msg)
+        out[name] = {"encode": median_us(lambda: codec.encode(msg)), "decode": median_us(lambda: codec.decode(sample)),
+                     "crc": median_us(lambda: crc.compute(msg)),
+                     "cyclonedds_serialize": median_us(idl.serialize),
+                     "cyclonedds_deserialize": median_us(lambda: cls.deserialize(sample))}
+    return out
 
 
 def _last_json(text):
@@ -138,6 +172,7 @@ def main(argv=None) -> int:
     if not 0.5 <= a.duration <= 120 or not 10 <= a.rate <= 2000:
         ap.error("--duration must be in [0.5, 120] s and --rate in [10, 2000] Hz")
     result = run_bench(a.duration, a.rate, a.domain_id)
+    result["codec_us"] = codec_costs()
     if a.json:
         print(json.dumps(result))
     else:

@@ -1,0 +1,107 @@
+"""The fast path for big sweeps: the same cores the nodes run (df_sim, df_planner, df_mpc,
+df_driver), composed in one process and stepped in lockstep with MuJoCo, no DDS. The timing rule is
+the nodes' own (df_common.loop_timing), and the parameters come from the same config files, so a
+trial here and through the ROS nodes in synchronous mode compute the same thing."""
+
+import math
+import time
+
+import numpy as np
+
+from df_common.types import MODE_WALK
+from df_bringup.scoring import TrialTrace, score_trial
+from df_bringup.scripted_teleop import TwistSchedule
+from df_bringup.trial_config import (TrialConfig, build_dataclass, loop_timing, node_parameters,
+                                     planner_overrides, sim_overrides)
+
+
+class LockstepTrial:
+    def __init__(self, cfg: TrialConfig):
+        from df_driver.leg_controller import LegController
+        from df_driver.parameters import DriverParameters
+        from df_mpc.centroidal_model import body_model_from_urdf
+        from df_mpc.mpc import CentroidalMpc
+        from df_mpc.parameters import MpcParameters
+        from df_planner.kinematics import LegKinematics
+        from df_planner.parameters import PlannerParameters
+        from df_planner.planner import FootstepPlanner
+        from df_sim.params import SimParameters
+        from df_sim.simulation import Go2Simulation
+
+        self.cfg = cfg
+        self.terrain = cfg.terrain()
+        self.timing = loop_timing()
+        self.sim = Go2Simulation(self.terrain, build_dataclass(SimParameters, node_parameters("df_sim"),
+                                                               **sim_overrides(cfg)))
+        self.planner = FootstepPlanner(self.terrain, build_dataclass(
+            PlannerParameters, node_parameters("df_planner"), **planner_overrides(cfg)))
+        self.mpc = CentroidalMpc(build_dataclass(MpcParameters, node_parameters("df_mpc")), body_model_from_urdf())
+        self.driver = LegController(build_dataclass(DriverParameters, node_parameters("df_driver")))
+        self.kinematics = LegKinematics()
+        self.teleop = TwistSchedule(cfg.speed, 0.0, 0.0, cfg.twist_start, cfg.twist_ramp)
+
+    def twist_at(self, t: float):
+        """The teleop's twist as the planner sees it: updated every 1/teleop_rate_hz of sim time."""
+        period = 1.0 / self.cfg.teleop_rate_hz
+        return self.teleop.at(math.floor(t / period + 1e-9) * period)
+
+    def run(self, progress=None):
+        sim, timing = self.sim, self.timing
+        limit = self.cfg.time_limit()
+        outputs = {}             # MPC tick time (ns) -> (plan, solution)
+        ts, pos = [], []
+        mpc_t, solve, total, cmd_t, ages = [], [], [], [], []
+        touchdowns = []
+        was_contact = None
+        wall0 = time.perf_counter()
+        while True:
+            state = sim.robot_state()
+            truth = sim.true_state()
+            t = state.t
+            ts.append(truth.t)
+            pos.append(truth.position.copy())
+            contact = truth.foot_contact
+            if was_contact is not None and np.any(contact & ~was_contact):
+                feet = self.kinematics.foot_positions(truth.position, truth.quaternion, truth.joint_positions)
+                for leg in np.nonzero(contact & ~was_contact)[0]:
+                    touchdowns.append((truth.t, int(leg), tuple(feet[leg])))
+            was_contact = contact.copy()
+            status = sim.fall_status()
+            if status.fallen or truth.position[0] >= self.terrain.goal_x or truth.t >= limit:
+                break
+            if timing.is_mpc_tick(t):
+                plan = self.planner.plan(state, self.twist_at(t))
+                sol = self.mpc.solve(state, plan)
+                outputs[timing.tick_index(t)] = (plan, sol)
+                mpc_t.append(t)
+                solve.append(sol.solve_time_ms)
+                total.append(sol.total_time_ms)
+            m = timing.mpc_tick_for(t)
+            plan = sol = None
+            if m is not None:
+                key = timing.tick_index(m)
+                plan, sol = outputs.get(key, (None, None))
+                for old in [k for k in outputs if k < key]:
+                    del outputs[old]
+            cmd = self.driver.step(state, plan, sol)
+            if sol is not None and cmd.mode == MODE_WALK:
+                ages.append((t - sol.t) * 1e3)
+            cmd_t.append(t)
+            sim.set_command(cmd)
+            sim.step_control()
+            if progress is not None and len(ts) % 250 == 0:
+                progress(truth.t, truth.position[0])
+        status = sim.fall_status()
+        trace = TrialTrace(t=np.array(ts), base_position=np.array(pos), fallen=status.fallen,
+                           fall_reason=status.reason, fall_time=status.time if status.fallen else math.nan,
+                           touchdowns=touchdowns, solve_ms=np.array(solve), total_ms=np.array(total),
+                           fallbacks=self.mpc.fallback_count, mpc_times=np.array(mpc_t),
+                           command_times=np.array(cmd_t), force_age_ms=np.array(ages))
+        result = score_trial(trace, self.terrain)
+        result["wall_s"] = round(time.perf_counter() - wall0, 2)
+        result["realtime_factor"] = round(float(ts[-1]) / max(result["wall_s"], 1e-9), 3)
+        return result, trace
+
+
+def run_fast_trial(cfg: TrialConfig, progress=None):
+    return LockstepTrial(cfg).run(progress)

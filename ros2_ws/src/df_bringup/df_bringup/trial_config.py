@@ -1,0 +1,140 @@
+"""What defines one beam trial, shared by the ROS path (df_trial) and the one-process fast path,
+and how each core's parameters are built from the packages' own config/*.yaml plus the trial's
+choices. ROS-free."""
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from df_common.gait import make_gait
+from df_common.loop_timing import LoopTiming
+from df_common.terrain import load_map, resolve_map_path
+
+# package -> (config file, node name in it)
+CONFIG_FILES = {
+    "df_sim": ("df_sim.yaml", "sim_node"),
+    "df_planner": ("df_planner.yaml", "planner_node"),
+    "df_mpc": ("df_mpc.yaml", "mpc_node"),
+    "df_driver": ("df_driver.yaml", "driver_node"),
+}
+
+
+@dataclass
+class TrialConfig:
+    map: str = "maps/beam_0.15.yaml"
+    gait: str = "trot"
+    duty_factor: float = 0.75
+    speed: float = 0.4                 # constant forward twist [m/s]
+    seed: int = 0
+    swing_time: float = 0.15           # [s], held fixed: T = swing_time / (1 - d)
+    lateral_offset: float = 0.0        # start offset from the beam axis [m]
+    yaw_offset: float = 0.0            # start yaw [rad]
+    push_force: float = 0.0            # 0: no pushes; else the pushes' largest force [N]
+    push_lateral_only: bool = True     # sustained lateral pushes (what separates the gaits)
+    push_duration_min: float = 0.1     # [s]
+    push_duration_max: float = 0.4     # [s]
+    twist_start: float = 0.5           # sim time the twist begins [s] (standing before)
+    twist_ramp: float = 0.5            # [s] to reach the speed
+    max_time: float = 0.0              # 0: from the distance to the goal and the speed
+    teleop_rate_hz: float = 20.0       # how often the teleop updates the twist (sim time)
+
+    def __post_init__(self):
+        make_gait(self.gait, self.duty_factor, self.swing_time)     # GaitError (ValueError) if impossible
+        for name in ("speed", "lateral_offset", "yaw_offset", "push_force", "twist_start", "twist_ramp", "max_time"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"{name} must be a finite number, got {v!r}")
+        if not 0.0 < self.speed <= 1.0:
+            raise ValueError(f"speed must be in (0, 1] m/s, got {self.speed}")
+        if self.push_force < 0:
+            raise ValueError(f"push_force must be >= 0 N, got {self.push_force}")
+        if not resolve_map_path(self.map).is_file():
+            raise ValueError(f"map file not found: {self.map}")
+
+    def terrain(self):
+        return load_map(self.map)
+
+    def time_limit(self) -> float:
+        if self.max_time > 0:
+            return self.max_time
+        t = self.terrain()
+        return self.twist_start + self.twist_ramp + (t.goal_x - t.start.x) / self.speed * 1.6 + 2.0
+
+    def metadata(self) -> dict:
+        d = dataclasses.asdict(self)
+        t = self.terrain()
+        d["beam_width"] = t.beam_width
+        d["map_name"] = t.name
+        return d
+
+
+def share_config(package: str, filename: str) -> Path:
+    """<prefix>/share/<package>/config/<filename> of the installed package, else the source tree's."""
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        p = Path(prefix) / "share" / package / "config" / filename
+        if prefix and p.is_file():
+            return p
+    src = Path(__file__).resolve().parents[2] / package / "config" / filename
+    if src.is_file():
+        return src
+    raise FileNotFoundError(f"{package}/config/{filename} not found (source scripts/env.sh)")
+
+
+def node_parameters(package: str) -> dict:
+    filename, node = CONFIG_FILES[package]
+    data = yaml.safe_load(share_config(package, filename).read_text()) or {}
+    return dict((data.get(node) or {}).get("ros__parameters") or {})
+
+
+def build_dataclass(cls, values: dict, **overrides):
+    """An instance of a parameters dataclass from a parameter dict (unknown keys ignored)."""
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name in overrides:
+            kwargs[f.name] = overrides[f.name]
+        elif f.name in values:
+            v = values[f.name]
+            default = f.default if f.default is not dataclasses.MISSING else None
+            if isinstance(default, np.ndarray):
+                v = np.asarray(v, dtype=float)
+            elif isinstance(default, tuple):
+                v = tuple(v)
+            elif isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            kwargs[f.name] = v
+    return cls(**kwargs)
+
+
+def loop_timing() -> LoopTiming:
+    """The loop timing every node uses (their config files must agree; checked here)."""
+    sim = node_parameters("df_sim")
+    planner = node_parameters("df_planner")
+    mpc = node_parameters("df_mpc")
+    driver = node_parameters("df_driver")
+    control_dt = float(sim.get("control_dt", 0.002))
+    every = {n: int(p["mpc_every"]) for n, p in (("planner", planner), ("mpc", mpc), ("driver", driver))
+             if "mpc_every" in p}
+    if len(set(every.values())) > 1:
+        raise ValueError(f"mpc_every differs between config files: {every}")
+    for name, p in (("planner", planner), ("mpc", mpc), ("driver", driver)):
+        if "control_dt" in p and abs(float(p["control_dt"]) - control_dt) > 1e-12:
+            raise ValueError(f"control_dt of {name} ({p['control_dt']}) differs from df_sim's ({control_dt})")
+    return LoopTiming(control_dt=control_dt, mpc_every=next(iter(every.values()), 4),
+                      latency_ticks=int(driver.get("latency_ticks", 1)))
+
+
+def sim_overrides(cfg: TrialConfig) -> dict:
+    o = {"seed": int(cfg.seed), "lateral_offset": cfg.lateral_offset, "yaw_offset": cfg.yaw_offset}
+    if cfg.push_force > 0:
+        o.update(push_enabled=True, push_force_max=float(cfg.push_force), push_lateral_only=cfg.push_lateral_only,
+                 push_duration_min=cfg.push_duration_min, push_duration_max=cfg.push_duration_max)
+    return o
+
+
+def planner_overrides(cfg: TrialConfig) -> dict:
+    return {"gait": cfg.gait, "duty_factor": float(cfg.duty_factor), "swing_time": float(cfg.swing_time)}

@@ -1,0 +1,187 @@
+"""driver_node as a process: every robot state (joint states + odometry + foot contacts of one
+stamp) is answered with one /leg_command of that stamp; a damping request over /driver/set_mode
+is effective at the next state; a mode refused says why; /diagnostics says what the driver does.
+Loopback DDS in a domain of this run's own."""
+
+import os
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)")
+
+from df_common import msg_conversions as conv  # noqa: E402
+from df_common.go2_model import load_pinocchio_model  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_executable, wait_until  # noqa: E402
+from df_common.types import MODE_DAMPING, MODE_STAND_UP  # noqa: E402
+
+from df_driver.scenarios import robot_state  # noqa: E402
+
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
+
+
+def driver_argv(*params):
+    try:
+        argv = [str(node_executable("df_driver", "driver_node"))]
+    except FileNotFoundError:
+        argv = [sys.executable, "-m", "df_driver.driver_node"]
+    argv += ["--ros-args"]
+    for p in params:
+        argv += ["-p", p]
+    return argv
+
+
+def test_driver_node_answers_each_state_and_takes_mode_requests(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from df_msgs.msg import FootContacts, LegCommand as LegCommandMsg
+    from df_msgs.srv import SetMode
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    domain = 100 + (os.getpid() + 37) % 100
+    env = loopback_env(domain_id=domain)
+    model = load_pinocchio_model()
+    commands = {}
+    diagnostics = []
+    rclpy.init(domain_id=domain)
+    node = rclpy.create_node("driver_node_test")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub_js = node.create_publisher(JointState, "/joint_states", qos)
+    pub_odom = node.create_publisher(Odometry, "/odom", qos)
+    pub_fc = node.create_publisher(FootContacts, "/foot_contacts", qos)
+    node.create_subscription(LegCommandMsg, "/leg_command",
+                             lambda m: commands.setdefault(round(conv.time_from_msg(m.header.stamp), 6), m), qos)
+    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diagnostics.append(m), 10)
+    client = node.create_client(SetMode, "/driver/set_mode")
+
+    def spin(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+
+    def send_state(t, order=("fc", "odom", "js")):
+        s = robot_state(model, t)
+        msgs = {"js": (pub_js, conv.joint_state_msg(s)), "odom": (pub_odom, conv.odom_msg(s)),
+                "fc": (pub_fc, conv.foot_contacts_msg(s))}
+        for k in order:
+            pub, msg = msgs[k]
+            pub.publish(msg)
+
+    def answered(t, timeout=5.0):
+        return wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.005), t in commands)[1], timeout)
+
+    try:
+        with ManagedProcess(driver_argv("stand_up_duration:=1.0"), env=env, log_dir=tmp_path) as proc:
+            ok = wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.01),
+                                     pub_js.get_subscription_count() > 0 and pub_odom.get_subscription_count() > 0
+                                     and pub_fc.get_subscription_count() > 0
+                                     and client.service_is_ready())[1], 30)
+            assert ok, proc.output()
+            spin(0.3)
+            # states in different arrival orders: each answered once, with its own stamp
+            stamps = [round(0.002 * k, 3) for k in range(1, 11)]
+            orders = [("fc", "odom", "js"), ("js", "odom", "fc"), ("odom", "fc", "js")]
+            for i, t in enumerate(stamps):
+                send_state(t, orders[i % 3])
+                assert answered(t), f"no command for the state at {t}:\n{proc.output()}"
+            assert all(commands[t].mode == MODE_STAND_UP for t in stamps)
+            assert all(np.all(np.isfinite(commands[t].torque)) for t in stamps)
+            # a refused request says why; damping is effective at the next state
+            future = client.call_async(SetMode.Request(mode="walk_on_water"))
+            assert wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.01), future.done())[1], 10), proc.output()
+            assert not future.result().success and "unknown mode" in future.result().message
+            future = client.call_async(SetMode.Request(mode="damping"))
+            assert wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.01), future.done())[1], 10), proc.output()
+            assert future.result().success, future.result().message
+            t = 0.024
+            send_state(t)
+            assert answered(t), proc.output()
+            cmd = commands[t]
+            assert cmd.mode == MODE_DAMPING and np.all(np.array(cmd.kp) == 0) and np.all(np.array(cmd.kd) > 0)
+            assert wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.01),
+                                       any("damping" in s.message for d in diagnostics for s in d.status))[1], 5)
+            assert proc.alive()
+            rc = proc.stop()
+        out = proc.log_path.read_text(errors="replace")
+        assert rc == 0, out
+        assert "Traceback" not in out and "[error]" not in out, out
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def test_synchronous_driver_waits_for_the_plan_and_forces_the_loop_timing_names(tmp_path):
+    """synchronous:=true: the state of tick 4j+1 is answered only once the plan and forces of MPC
+    tick 4j are in, and then with them (walking)."""
+    from df_msgs.msg import FootContacts, LegCommand as LegCommandMsg, MpcForces, Plan as PlanMsg
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from df_common.types import MODE_WALK
+    from df_driver.scenarios import foot_positions_world, trot_plan, weight_forces
+
+    domain = 100 + (os.getpid() + 71) % 100
+    env = loopback_env(domain_id=domain)
+    model = load_pinocchio_model()
+    commands = {}
+    rclpy.init(domain_id=domain)
+    node = rclpy.create_node("driver_node_sync_test")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = {name: node.create_publisher(T, topic, qos) for name, T, topic in (
+        ("js", JointState, "/joint_states"), ("odom", Odometry, "/odom"), ("fc", FootContacts, "/foot_contacts"),
+        ("plan", PlanMsg, "/plan"), ("forces", MpcForces, "/mpc/forces"))}
+    node.create_subscription(LegCommandMsg, "/leg_command",
+                             lambda m: commands.setdefault(round(conv.time_from_msg(m.header.stamp), 6), m), qos)
+
+    def send_state(t):
+        s = robot_state(model, t)
+        pubs["fc"].publish(conv.foot_contacts_msg(s))
+        pubs["odom"].publish(conv.odom_msg(s))
+        pubs["js"].publish(conv.joint_state_msg(s))
+
+    def send_mpc(t):
+        s = robot_state(model, t)
+        pubs["plan"].publish(conv.plan_to_msg(trot_plan(t, foot_positions_world(model, s), swing_legs=())))
+        pubs["forces"].publish(conv.mpc_solution_to_msg(weight_forces(model, t)))
+
+    def answered(t, timeout):
+        key = round(t, 6)
+        return wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.005), key in commands)[1], timeout)
+
+    try:
+        argv = driver_argv("synchronous:=true", "stand_up_duration:=0.1", "sync_wait_timeout:=5.0")
+        with ManagedProcess(argv, env=env, log_dir=tmp_path) as proc:
+            assert wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.01),
+                                       all(p.get_subscription_count() > 0 for p in pubs.values()))[1], 30), \
+                proc.output()
+            rclpy.spin_once(node, timeout_sec=0.3)
+            tick = 0.002
+            k = 0
+            while k < 80:                   # stand up (0.1 s) and start walking, MPC at every 4th tick
+                t = k * tick
+                send_state(t)
+                assert answered(t, 10), f"tick {k} not answered:\n{proc.output()}"
+                if k % 4 == 0:
+                    send_mpc(t)            # solved from the state of tick k, applied from tick k+1
+                k += 1
+            assert commands[round(79 * tick, 6)].mode == MODE_WALK, proc.output()
+            # tick 81 needs MPC tick 80: its state comes before the MPC has answered
+            send_state(80 * tick)
+            assert answered(80 * tick, 10)      # tick 80 applies MPC tick 76's
+            send_state(81 * tick)
+            assert not answered(81 * tick, 0.5), "answered before the MPC tick it needs"
+            send_mpc(80 * tick)
+            assert answered(81 * tick, 10), proc.output()
+            assert commands[round(81 * tick, 6)].mode == MODE_WALK
+            rc = proc.stop()
+        out = proc.log_path.read_text(errors="replace")
+        assert rc == 0, out
+        assert "Traceback" not in out and "[error]" not in out, out
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

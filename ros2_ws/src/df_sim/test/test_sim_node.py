@@ -1,0 +1,166 @@
+"""The sim node over DDS (loopback): in synchronous mode it steps only on the leg command that
+answers its last state, reports a stalled stack and steps on with damping, restarts a trial on
+/sim/reset; in real time its clock follows the wall clock."""
+
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("df_msgs.msg")
+
+from df_common.process_testing import ManagedProcess, loopback_env, node_executable  # noqa: E402
+
+BEAM = Path(__file__).resolve().parents[4] / "maps" / "beam_0.15.yaml"
+TICK_NS = 2_000_000
+
+
+def _sim_argv(*params):
+    try:
+        argv = [node_executable("df_sim", "sim_node")]
+    except FileNotFoundError:
+        argv = [sys.executable, "-m", "df_sim.sim_node"]
+    argv += ["--ros-args", "-p", f"map:={BEAM}"]
+    for p in params:
+        argv += ["-p", p]
+    return argv
+
+
+class _Tester:
+    """The test's own node: sees states, status and diagnostics, answers states on request."""
+
+    def __init__(self):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from df_msgs.msg import LegCommand, SimStatus
+        from df_msgs.srv import ResetSim
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+
+        from df_common.msg_conversions import leg_command_to_msg, time_from_msg
+        from df_sim.stand_controller import StandController
+
+        self.node = rclpy.create_node("sim_node_tester")
+        self.states, self.status, self.diagnostics, self.clock = [], [], [], []
+        self.node.create_subscription(JointState, "/joint_states", self.states.append, 100)
+        self.node.create_subscription(SimStatus, "/sim/status", self.status.append, 100)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 100)
+        self.node.create_subscription(Clock, "/clock", self.clock.append,
+                                      QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.pub = self.node.create_publisher(LegCommand, "/leg_command", 10)
+        self.reset_client = self.node.create_client(ResetSim, "/sim/reset")
+        self._ResetSim = ResetSim
+        self._controller = StandController()
+        self._to_msg, self._from_msg = leg_command_to_msg, time_from_msg
+
+    def spin(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+
+    def spin_until(self, predicate, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+        return predicate()
+
+    def answer(self, state_msg):
+        from df_common.types import RobotState
+        import numpy as np
+
+        state = RobotState(t=self._from_msg(state_msg.header.stamp), position=np.zeros(3),
+                           quaternion=np.array([0.0, 0.0, 0.0, 1.0]), linear_velocity=np.zeros(3),
+                           angular_velocity=np.zeros(3), joint_positions=np.zeros(12), joint_velocities=np.zeros(12))
+        msg = self._to_msg(self._controller.command(state))
+        msg.header.stamp = state_msg.header.stamp
+        self.pub.publish(msg)
+
+    def reset(self, seed, lateral, yaw=0.0):
+        assert self.reset_client.wait_for_service(timeout_sec=10.0)
+        future = self.reset_client.call_async(self._ResetSim.Request(seed=seed, lateral_offset=lateral,
+                                                                     yaw_offset=yaw))
+        assert self.spin_until(future.done, 10.0)
+        return future.result()
+
+
+def _ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _diag_messages(tester):
+    return [s.message for a in tester.diagnostics for s in a.status if s.name == "df_sim: simulation"]
+
+
+@pytest.fixture
+def tester():
+    rclpy.init()
+    t = _Tester()
+    yield t
+    t.node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(120)
+def test_synchronous_sim_steps_only_on_answers_stalls_visibly_and_resets(tester, tmp_path):
+    argv = _sim_argv("synchronous:=true", "sync_timeout:=0.5")
+    with ManagedProcess(argv, env=loopback_env(), log_dir=tmp_path, name="sim_node") as sim:
+        # Before any answer the robot is held and the clock runs on after the timeout.
+        assert tester.spin_until(lambda: len(tester.states) > 3, 30), sim.output()
+        # Lockstep: answer 100 states one by one; each next state is exactly one tick later.
+        answered = []
+        for _ in range(100):
+            latest = tester.states[-1]
+            tester.answer(latest)
+            answered.append(_ns(latest))
+            assert tester.spin_until(lambda: _ns(tester.states[-1]) > answered[-1], 5.0), sim.output()
+        steps = [b - a for a, b in zip(answered[50:], answered[51:])]
+        assert steps == [TICK_NS] * len(steps)
+        # No answer: nothing moves (within the timeout) ...
+        waiting = _ns(tester.states[-1])
+        n = len(tester.states)
+        tester.spin(0.3)
+        assert len(tester.states) == n and _ns(tester.states[-1]) == waiting
+        # ... until the answer comes.
+        tester.answer(tester.states[-1])
+        assert tester.spin_until(lambda: _ns(tester.states[-1]) == waiting + TICK_NS, 5.0)
+        # A stalled stack is reported, the sim steps on with the watchdog's damping.
+        stalled_at = _ns(tester.states[-1])
+        assert tester.spin_until(lambda: any("stack stalled" in m for m in _diag_messages(tester)), 5.0)
+        tester.spin(0.5)
+        assert _ns(tester.states[-1]) > stalled_at + 20 * TICK_NS
+        assert tester.status[-1].watchdog_active and tester.status[-1].synchronous
+        # Reset: new seed and offset; a start off the platform is refused with the reason.
+        response = tester.reset(seed=3, lateral=0.02)
+        assert response.success, response.message
+        assert tester.spin_until(lambda: tester.status and tester.status[-1].trial_seed == 3, 5.0)
+        assert not tester.status[-1].fallen and not tester.status[-1].watchdog_active
+        refused = tester.reset(seed=4, lateral=0.9)
+        assert not refused.success and "off every walkable surface" in refused.message
+        assert sim.alive(), sim.output()
+        rc = sim.stop()
+    assert rc == 0
+    assert "Traceback" not in sim.log_path.read_text()
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+def test_realtime_sim_clock_follows_the_wall_clock(tester, tmp_path):
+    with ManagedProcess(_sim_argv(), env=loopback_env(), log_dir=tmp_path, name="sim_node") as sim:
+        assert tester.spin_until(lambda: len(tester.clock) > 10, 30), sim.output()
+        tester.clock.clear()
+        t0 = time.monotonic()
+        tester.spin(2.0)
+        wall = time.monotonic() - t0
+        sim_seconds = (tester.clock[-1].clock.sec + tester.clock[-1].clock.nanosec * 1e-9) - \
+                      (tester.clock[0].clock.sec + tester.clock[0].clock.nanosec * 1e-9)
+        # Real time at best; a loaded 2-core machine may run slower, never faster.
+        assert 0.3 < sim_seconds / wall < 1.1
+        assert tester.status and not tester.status[-1].synchronous and not tester.status[-1].fallen
+        assert any("waiting for the first leg command" in m for m in _diag_messages(tester))
+        rc = sim.stop()
+    assert rc == 0
