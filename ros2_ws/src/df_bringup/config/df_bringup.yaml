@@ -23,7 +23,9 @@ recorder_node:
     bag_name: "trial"
     trial_metadata: ""     # JSON or YAML mapping (gait, duty_factor, speed, beam_width, seed, ...)
     queue_depth: 1000      # subscription history (reliable, keep last)
-    writer_thread: false   # false: write in the subscription callback (measured: keeps up, docs/bags.md)
+    take: "poll"           # poll: a timer takes every queued message (about 1/3 of the CPU of callback)
+    poll_period: 0.01      # [s] between polls; must be well below queue_depth / topic rate
+    writer_thread: false   # true: queue to a writer thread (measured: no gain, docs/bags.md)
     compression: "none"    # MCAP chunk compression: none | lz4 | zstd
     status_period: 1.0     # [s] diagnostics period
 

@@ -1,8 +1,8 @@
 """A load for the recorder (its test and its benchmark): publishes `--count` messages on each of
 several stack topics at `--rate` Hz, after every publisher has matched `--subscribers` subscriptions.
 Message k of every topic carries k in its header stamp (stamp = k / rate seconds), so a reader can
-check that every message arrived, once and in order. Waits until all are acknowledged, then prints
-one JSON line and exits.
+check that every message arrived, once and in order. Prints "publishing" when it starts, waits
+until all are acknowledged, then prints one JSON line and exits (0: all acknowledged).
 
     python -m df_bringup.bag_load_publisher --count 2000 --rate 500 --topics joint_states imu odom
 """
@@ -94,6 +94,7 @@ def main(argv=None) -> int:
                 return 2
             rclpy.spin_once(node, timeout_sec=0.02)
         time.sleep(0.3)  # the subscriber side matches too (discovery is symmetric but not simultaneous)
+        print("publishing", flush=True)
         period = 1.0 / args.rate
         t_start = time.monotonic()
         late = 0.0

@@ -16,6 +16,8 @@ import numpy as np
 import yaml
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, SeekingReader
+from mcap.records import Channel, Metadata, Schema
+from mcap.stream_reader import StreamReader
 
 from df_bringup.bag_writer import TRIAL_METADATA_RECORD
 
@@ -74,15 +76,30 @@ class _McapFile:
                 self.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             except (McapError, EOFError, OSError, ValueError, KeyError):
                 self.complete = False
-                self.schemas, self.channels, self.metadata = {}, {}, {}
-                for schema, channel, _ in self._sequential(None):
-                    if schema is not None:
-                        self.schemas[schema.id] = schema
-                    self.channels[channel.id] = channel
+                self._scan()
+
+    def _scan(self):
+        """Schemas, channels and metadata records of an unfinished file, read front to back."""
+        self.schemas, self.channels, self.metadata = {}, {}, {}
+        with open(self.path, "rb") as f:
+            records = StreamReader(f, skip_magic=False, emit_chunks=False).records
+            while True:
+                try:
+                    record = next(records)
+                except StopIteration:
+                    return
+                except Exception:  # noqa: BLE001 - the file ends mid-record
+                    return
+                if isinstance(record, Schema):
+                    self.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    self.channels[record.id] = record
+                elif isinstance(record, Metadata):
+                    self.metadata[record.name] = dict(record.metadata)
 
     def _sequential(self, topics):
         with open(self.path, "rb") as f:
-            it = NonSeekingReader(f).iter_messages(topics=topics)
+            it = NonSeekingReader(f).iter_messages(topics=topics, log_time_order=False)
             while True:
                 try:
                     yield next(it)
@@ -149,7 +166,24 @@ class Bag:
                 if schema is None:
                     raise BagReadError(f"{f.path}: topic {channel.topic} has no schema")
                 self._register(schema)
-                yield channel.topic, message.log_time, self._typestore.deserialize_cdr(message.data, schema.name)
+                yield channel.topic, message.log_time, self._decode(message.data, schema.name, channel.topic)
+
+    def _decode(self, data, type_name: str, topic: str):
+        """CDR to a rosbags message object. Unlike rosbags' deserialize_cdr, this accepts up to 7
+        bytes after the last field: FastDDS pads a message ending in an empty float64[] (a
+        JointState without efforts) to 8 bytes, which rosbags 0.11 rejects as a size mismatch."""
+        if len(data) < 4 or bytes(data[:2]) not in (b"\x00\x00", b"\x00\x01"):
+            raise BagReadError(f"{self.path}: a {topic} message is not CDR (encapsulation {bytes(data[:4])!r})")
+        msgdef = self._typestore.get_msgdef(type_name)
+        decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+        try:
+            msg, end = decode(memoryview(data)[4:], 0, msgdef.cls, self._typestore)
+        except Exception as e:  # noqa: BLE001 - struct, unicode and size errors alike
+            raise BagReadError(f"{self.path}: a {topic} message does not decode as {type_name}: {e}") from None
+        if end + 4 + 7 < len(data):
+            raise BagReadError(f"{self.path}: a {topic} message is {len(data) - 4 - end} bytes longer than "
+                               f"a {type_name}")
+        return msg
 
 
 def read_topic(bag_dir, topic: str) -> list:

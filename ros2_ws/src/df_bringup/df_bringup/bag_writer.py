@@ -7,9 +7,11 @@ A bag is a directory `<bag>/` holding `<bag>_0.mcap` and `metadata.yaml`:
   "ros2msg", data the full definition text (msg_definitions.MessageDefinitions.full_text);
   one channel per topic, message encoding "cdr", metadata "offered_qos_profiles" (the YAML string
   rosbag2 writes) and "topic_type_hash" (RIHS01); messages with log time = receive time.
+- Right after the header: the trial's metadata record "df_trial" (one entry per key, values as
+  JSON), so that it survives a killed recorder.
 - At close: a metadata record "rosbag2" {"serialized_metadata": <the bag metadata YAML>}, as
-  rosbag2's MCAP storage writes it, the trial's metadata record "df_trial", the MCAP summary, then
-  metadata.yaml (written to a temporary name and renamed, so it is never half written).
+  rosbag2's MCAP storage writes it, the MCAP summary, then metadata.yaml (written to a temporary
+  name and renamed, so it is never half written).
 """
 
 import json
@@ -143,6 +145,11 @@ class BagWriter:
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=COMPRESSION[compression])
         from mcap import __version__ as mcap_version
         self._writer.start(profile=PROFILE, library=library or f"df_bringup bag_writer, mcap-python {mcap_version}")
+        # The trial's metadata goes in first, so that even a bag whose recorder was killed has it;
+        # close() writes it again if it changed since (readers take the last record of a name).
+        self._trial_written = None
+        if self.trial_metadata:
+            self._write_trial_record()
         self._schemas = {}             # type -> schema id
         self.topics = OrderedDict()    # topic -> TopicInfo
         self._start = None
@@ -182,9 +189,9 @@ class BagWriter:
     def write(self, topic: str, data, log_time_ns: int, publish_time_ns: int = None):
         """One serialized message; log time is the receive time [ns] (rosbag2's recv_timestamp)."""
         info = self.topics.get(topic)
-        if info is None:
-            raise BagError(f"topic {topic} was not added to the bag" if not self.closed
-                           else f"bag {self.bag_dir} is closed")
+        if info is None or self.summary is not None:
+            raise BagError(f"bag {self.bag_dir} is closed" if self.closed
+                           else f"topic {topic} was not added to the bag")
         log_time_ns = int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         if not (0 <= log_time_ns < 1 << 64 and 0 <= publish_time_ns < 1 << 64):
@@ -197,6 +204,10 @@ class BagWriter:
             self._start = log_time_ns
         if self._end is None or log_time_ns > self._end:
             self._end = log_time_ns
+
+    def _write_trial_record(self):
+        self._writer.add_metadata(TRIAL_METADATA_RECORD, trial_metadata_record(self.trial_metadata))
+        self._trial_written = json.dumps(self.trial_metadata, sort_keys=True)
 
     def set_trial_metadata(self, metadata: dict):
         self.trial_metadata = dict(metadata)
@@ -240,8 +251,8 @@ class BagWriter:
             return self.summary
         meta = self.bag_metadata()
         self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump(meta)})
-        if self.trial_metadata:
-            self._writer.add_metadata(TRIAL_METADATA_RECORD, trial_metadata_record(self.trial_metadata))
+        if self.trial_metadata and json.dumps(self.trial_metadata, sort_keys=True) != self._trial_written:
+            self._write_trial_record()
         self._writer.finish()
         self._file.close()
         tmp = self.bag_dir / "metadata.yaml.tmp"

@@ -2,8 +2,9 @@
 callback versus queueing to a writer thread? For each mode it starts the installed recorder_node,
 publishes `--count` messages on each load topic at `--rate` Hz from another process
 (bag_load_publisher), stops the recorder with SIGINT and reads the bag back. Prints one JSON line
-per mode: messages recorded / published, recorder CPU time per message, and the delay from publish
-to the recorder's callback (log time - publish time) as p50 / p99 / max.
+per mode: messages recorded / published, whether every one is there in order, the recorder's CPU
+time per message and as a fraction of one core, and the DDS delivery time (log time = reception
+time, minus publish time) as p50 / p99 / max.
 
     python -m df_bringup.recorder_benchmark --count 2000 --rate 500
 """
@@ -55,7 +56,6 @@ def run_once(mode: str, topics, count: int, rate: float, work: Path, env: dict) 
         rc = rec.stop()
         if rc != 0:
             print(f"recorder exited with {rc}:\n{rec.output()[-3000:]}", file=sys.stderr, flush=True)
-        print(pub_out, file=sys.stderr, flush=True)
     published = json.loads(pub_out.strip().splitlines()[-1])
     delays, recorded, in_order = [], {}, True
     with open(bag_dir / f"{bag_dir.name}_0.mcap", "rb") as f:
@@ -82,8 +82,9 @@ def run_once(mode: str, topics, count: int, rate: float, work: Path, env: dict) 
         "recorder_cpu_s": round(cpu1 - cpu0, 3),
         "recorder_cpu_us_per_msg": round(1e6 * (cpu1 - cpu0) / max(total, 1), 1),
         "recorder_cpu_fraction_of_one_core": round((cpu1 - cpu0) / published["published_s"], 3),
-        "delay_ms_p50": round(float(np.percentile(d, 50)), 3), "delay_ms_p99": round(float(np.percentile(d, 99)), 3),
-        "delay_ms_max": round(float(d.max()), 3), "publisher_rate_hz": published.get("achieved_rate_hz"),
+        "delivery_ms_p50": round(float(np.percentile(d, 50)), 3),
+        "delivery_ms_p99": round(float(np.percentile(d, 99)), 3),
+        "delivery_ms_max": round(float(d.max()), 3), "publisher_rate_hz": published.get("achieved_rate_hz"),
         "recorder_exit_code": rc,
     }
 

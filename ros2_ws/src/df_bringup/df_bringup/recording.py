@@ -123,8 +123,18 @@ def parse_trial_metadata(text: str) -> dict:
         raise ValueError(f"trial_metadata is neither JSON nor YAML: {e}") from None
     if not isinstance(data, dict):
         raise ValueError(f"trial_metadata must be a mapping (gait, duty_factor, speed, ...), got {type(data).__name__}")
-    json.dumps(data)  # must be storable as JSON; yaml dates etc. are not
+    try:
+        json.dumps(data)  # stored as JSON in the bag
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"trial_metadata must hold JSON values only (no dates, sets): {e}") from None
     return data
+
+
+def trial_metadata_argument(metadata: dict) -> str:
+    """The `-p` argument that passes a trial's metadata to recorder_node on its command line:
+    `trial_metadata:='<json>'` (a YAML single-quoted string, so that rcl does not parse the JSON)."""
+    text = json.dumps(metadata, sort_keys=True)
+    return "trial_metadata:='" + text.replace("'", "''") + "'"
 
 
 def repo_root() -> Path:
@@ -145,7 +155,16 @@ def default_bag_dir(bag_root: str = "", bag_name: str = "trial", now: datetime.d
 
 
 def resolve_bag_dir(params: RecorderParameters) -> Path:
-    return Path(params.bag_dir) if params.bag_dir else default_bag_dir(params.bag_root, params.bag_name)
+    """bag_dir as given (BagWriter refuses one that holds files), or a new timestamped directory
+    (suffixed _2, _3, ... when two recorders start within the same second)."""
+    if params.bag_dir:
+        return Path(params.bag_dir)
+    path = default_bag_dir(params.bag_root, params.bag_name)
+    candidate, n = path, 1
+    while candidate.exists():
+        n += 1
+        candidate = path.with_name(f"{path.name}_{n}")
+    return candidate
 
 
 def _git(repo: Path, *args) -> str:
@@ -178,4 +197,5 @@ def trial_metadata(params: RecorderParameters, bag_dir: Path, repo: Path = None)
 
 
 __all__ = ["DEFAULT_TOPICS", "RecorderParameters", "TopicSpec", "code_version", "default_bag_dir",
-           "parse_topic_spec", "parse_trial_metadata", "resolve_bag_dir", "trial_metadata"]
+           "parse_topic_spec", "parse_trial_metadata", "resolve_bag_dir", "trial_metadata",
+           "trial_metadata_argument"]

@@ -62,7 +62,7 @@ def trial_messages(duration: float = 2.0):
         t = k * DT
         ns = int(round(t * 1e9)) + 1_000_000_000
         state = robot_state(t)
-        out.append(("/joint_states", "sensor_msgs/msg/JointState", joint_state_msg(state), ns))
+        out.append(("/joint_states", "sensor_msgs/msg/JointState", joint_state_msg(state, np.zeros(12)), ns))
         out.append(("/odom", "nav_msgs/msg/Odometry", odom_msg(state), ns))
         cmd = LegCommand(t=t, torque=np.full(12, 0.5 * t), mode=4)
         out.append(("/leg_command", "df_msgs/msg/LegCommand", leg_command_to_msg(cmd), ns + 1000))

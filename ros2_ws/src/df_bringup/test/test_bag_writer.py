@@ -150,6 +150,23 @@ def test_definition_text_is_rosbag2_concatenation_that_parses_to_the_jazzy_types
 
 
 @pytest.mark.timeout(30)
+def test_reader_decodes_fastdds_padding_that_rosbags_rejects(tmp_path):
+    from rosbags.serde import SerdeError
+    from rosbags.typesys import Stores, get_typestore
+    from sensor_msgs.msg import JointState
+
+    msg = JointState(name=["a", "b"], position=[1.0, 2.0], velocity=[3.0, 4.0])  # no efforts
+    data = serialize_message(msg)
+    with pytest.raises(SerdeError, match="size mismatch"):
+        get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "sensor_msgs/msg/JointState")
+    with BagWriter(tmp_path / "bag") as w:
+        w.add_topic("/joint_states", "sensor_msgs/msg/JointState")
+        w.write("/joint_states", data, 5)
+    [(t, got)] = read_topic(tmp_path / "bag", "/joint_states")
+    assert t == 5 and list(got.name) == ["a", "b"] and list(got.velocity) == [3.0, 4.0] and len(got.effort) == 0
+
+
+@pytest.mark.timeout(30)
 def test_trial_metadata_is_in_the_mcap_record_and_in_metadata_yaml(tmp_path):
     write_trial(tmp_path / "bag")
     bag = Bag(tmp_path / "bag")
@@ -182,7 +199,7 @@ def test_compressed_bags_read_back(tmp_path, compression):
 @pytest.mark.timeout(30)
 def test_unfinished_bag_of_a_killed_recorder_reads_up_to_its_last_chunk(tmp_path):
     msgs = trial_messages(0.4)
-    w = BagWriter(tmp_path / "bag", chunk_size=4096)
+    w = BagWriter(tmp_path / "bag", chunk_size=4096, trial_metadata=TRIAL)
     for topic, type_name, msg, ns in msgs:
         w.add_topic(topic, type_name)
         w.write(topic, serialize_message(msg), ns)
@@ -193,6 +210,7 @@ def test_unfinished_bag_of_a_killed_recorder_reads_up_to_its_last_chunk(tmp_path
     (tmp_path / "killed" / "killed_0.mcap").write_bytes(partial)
     bag = Bag(tmp_path / "killed")
     assert not bag.complete
+    assert bag.trial_metadata() == TRIAL        # written first, so it survives
     odom = [(t, m) for topic, t, m in bag.messages(["/odom"])]
     all_odom = [ns for topic, _, _, ns in msgs if topic == "/odom"]
     assert 0 < len(odom) < len(all_odom)

@@ -14,7 +14,7 @@ driver_node:
     stand_up_duration: 1.5          # [s] ramp to the SRDF standing pose from whatever pose
     sit_down_duration: 1.5          # [s] ramp to the lying pose
     stand_transition_duration: 0.5  # [s] ramp back to the standing pose when walking stops
-    ramp_initial_gain_fraction: 0.3 # stand-up gains (and weight feed-forward) start at this fraction
+    ramp_initial_gain_fraction: 0.6 # stand-up gains (and weight feed-forward) start at this fraction
     ramp_gain_fraction_of_duration: 0.5  # ... and reach full gains at this fraction of the ramp
     lying_thigh: 1.1                # [rad] lying pose; hips keep the standing pose's angle
     lying_calf: -2.7                # [rad] (URDF calf range [-2.7227, -0.8378])

@@ -1,10 +1,15 @@
 """df_driver_bench: wall time of one LegController tick while walking (trot, FL and RR swinging
-with IK, FR and RL in stance with MPC forces, base moving at 0.4 m/s).
+with IK, FR and RL in stance with MPC forces, base moving at 0.4 m/s; a new plan and MPC solution
+every 4th tick, as at 125 Hz).
 
-    df_driver_bench --json            -> {"tick_ms": {"p50": ..., "p99": ..., "max": ...}, ...}
+    df_driver_bench --json            -> {"tick_ms": {"p50": ..., "p99": ..., "max": ...}, "tick_cpu_ms": ...}
+
+tick_ms is wall time (perf_counter), tick_cpu_ms the ticking thread's CPU time (thread_time): on a
+shared machine the two differ by the time other processes held the cores.
 """
 
 import argparse
+import dataclasses
 import gc
 import json
 import sys
@@ -32,6 +37,7 @@ def run(ticks: int = 5000, warmup: int = 200) -> dict:
     swing_time = 0.15
     base0 = robot_state(model, t).position
     samples = []
+    cpu = []
     modes = []
     swing_counts = []
     plan = forces = None
@@ -46,20 +52,25 @@ def run(ticks: int = 5000, warmup: int = 200) -> dict:
         if k == 0:   # a new swing of FL and RR from where the feet are
             feet = foot_positions_world(model, state)
             plan = trot_plan(tk, feet, swing_legs=(0, 3), swing_time=swing_time, step=(0.06, 0.0, 0.0))
-        if i % 5 == 0:   # MPC at 100 Hz
+        if i % 4 == 0:   # planner and MPC at 125 Hz: a new plan and a new solution, as from messages
+            plan = dataclasses.replace(plan, t0=tk)
             forces = weight_forces(model, tk, stance_legs=(1, 2))
-        if i % 10 == 0:   # planner at 50 Hz: a fresh stamp on the same swings
-            plan.t0 = tk
-        t0 = time.perf_counter()
+        c0 = time.thread_time_ns()
+        t0 = time.perf_counter_ns()
         cmd = ctrl.step(state, plan, forces)
-        dt = time.perf_counter() - t0
+        dt = time.perf_counter_ns() - t0
+        dc = time.thread_time_ns() - c0
         if i >= warmup:
-            samples.append(dt * 1e3)
+            samples.append(dt * 1e-6)
+            cpu.append(dc * 1e-6)
             modes.append(cmd.mode)
             swing_counts.append(len(ctrl.status.swing_legs))
     a = np.array(samples)
+    c = np.array(cpu)
     return {
         "tick_ms": {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max())},
+        # CPU time of the ticking thread: the tick's own cost, without the time the OS gave others
+        "tick_cpu_ms": {"p50": float(np.percentile(c, 50)), "p99": float(np.percentile(c, 99)), "max": float(c.max())},
         "ticks": int(ticks),
         "walking_fraction": float(np.mean(np.array(modes) == 4)),
         "mean_swing_legs": float(np.mean(swing_counts)),
@@ -78,7 +89,8 @@ def main(argv=None):
     else:
         tm = result["tick_ms"]
         print(f"LegController tick ({result['scenario']}), {result['ticks']} ticks: "
-              f"p50 {tm['p50']:.3f} ms, p99 {tm['p99']:.3f} ms, max {tm['max']:.3f} ms; "
+              f"wall p50 {tm['p50']:.3f} ms, p99 {tm['p99']:.3f} ms, max {tm['max']:.3f} ms; "
+              f"CPU p50 {result['tick_cpu_ms']['p50']:.3f} ms, p99 {result['tick_cpu_ms']['p99']:.3f} ms; "
               f"walking {100 * result['walking_fraction']:.0f} % of ticks")
     return 0
 

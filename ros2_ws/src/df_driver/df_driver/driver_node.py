@@ -13,7 +13,6 @@ import time
 from collections import deque
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from df_msgs.msg import FootContacts, LegCommand as LegCommandMsg, MpcForces, Plan as PlanMsg
 from df_msgs.srv import SetMode
 from nav_msgs.msg import Odometry
@@ -26,7 +25,7 @@ from std_msgs.msg import String
 from df_common import msg_conversions as conv
 from df_common.go2_model import load_pinocchio_model
 from df_common.loop_timing import LoopTiming
-from df_common.node_support import declare_dataclass_parameters, log_parameters, run_node
+from df_common.node_support import DiagnosticsReporter, declare_dataclass_parameters, log_parameters, run_node
 from df_common.types import MODE_NAMES
 
 from df_driver.input_selection import InputSelector
@@ -46,8 +45,7 @@ class DriverNode(Node):
         self.sync = StateSync(cfg.match_stamps, cfg.contacts_timeout, cfg.odom_max_age)
         timing = LoopTiming(control_dt=cfg.control_dt, mpc_every=cfg.mpc_every, latency_ticks=cfg.latency_ticks)
         self.inputs = InputSelector(timing, cfg.synchronous, cfg.sync_wait_timeout)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._last_logged = None
+        self.diagnostics = DiagnosticsReporter(self, "df_driver: leg controller")   # logs once per change
         self._pending = None              # (StateMessages, RobotState or None, wall time it came)
         self._input_note = ""             # a plan/forces/state message that did not convert, a timeout
         self._last_status = None
@@ -169,11 +167,8 @@ class DriverNode(Node):
             level = max(level, LEVEL_WARN)
             message += f"; {self._input_note}"
             self._input_note = ""         # reported once; set again if it recurs
-        if (level, message) != self._last_logged:
-            self._last_logged = (level, message)
-            self._log(level, message)
         ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
-        values = {
+        self.diagnostics.report(level, message, {
             "mode": st.mode_name,
             "requested_mode": requested,
             "plan_age_s": f"{st.plan_age:.3f}",
@@ -184,13 +179,7 @@ class DriverNode(Node):
             "sync_timeouts": self.inputs.timeouts,
             "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
             "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
-        }
-        status = DiagnosticStatus(level=bytes([level]), name="df_driver: leg controller", message=message,
-                                  hardware_id="go2",
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diagnostics.publish(arr)
+        })
 
 
 def main(args=None):

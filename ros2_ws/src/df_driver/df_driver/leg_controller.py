@@ -82,7 +82,6 @@ class LegController:
         self.swing = [SwingTracker(p.early_touchdown_phase, p.late_touchdown_rate,
                                    p.late_touchdown_max_depth, p.use_foot_contacts) for _ in range(NUM_LEGS)]
         self._ramp = None            # PoseRamp of stand-up, sit-down or the return to standing
-        self._ramp_kind = None
         self._last_t = None
         self._last_q_raw = self.standing_pose.copy()   # last finite measured joints (unclipped)
         self._effective = MODE_PASSIVE
@@ -105,7 +104,7 @@ class LegController:
     # --- public --------------------------------------------------------------------------------
     def request_mode(self, name_or_int):
         """(accepted, message). Takes effect at the next step()."""
-        ok, message = self.modes.request(name_or_int, self._effective)
+        ok, message = self.modes.request(name_or_int)
         if ok and self.modes.requested != MODE_DAMPING:
             self._latched_fault = ""
         return ok, message
@@ -119,12 +118,12 @@ class LegController:
         try:
             cmd = self._step(state, plan, forces)
         except Exception as e:  # a bug or malformed input must never leave the robot uncommanded
-            self.modes.request("damping", self._effective)
+            self.modes.request("damping")
             self._latched_fault = f"driver error ({type(e).__name__}: {e}): damping; request stand_up to recover"
             cmd = self._damping_command(self._safe_time(state))
             self._set_reason(self._latched_fault, LEVEL_ERROR)
         if not _command_finite(cmd):
-            self.modes.request("damping", self._effective)
+            self.modes.request("damping")
             self._latched_fault = "non-finite command computed: damping; request stand_up to recover"
             cmd = self._damping_command(self._safe_time(state))
             self._set_reason(self._latched_fault, LEVEL_ERROR)
@@ -135,7 +134,7 @@ class LegController:
     def _step(self, state, plan, forces):
         problem = _state_problem(state)
         if problem:
-            self.modes.request("damping", self._effective)
+            self.modes.request("damping")
             self._latched_fault = f"{problem}: damping; request stand_up to recover"
             self._set_reason(self._latched_fault, LEVEL_ERROR)
             return self._damping_command(self._safe_time(state))
@@ -180,13 +179,13 @@ class LegController:
         problem = self._walk_problem(plan, forces, t)
         if problem:
             if self.params.stale_fallback == "damping" and self._walked_since_stand:
-                modes.request("damping", self._effective)
+                modes.request("damping")
                 self._latched_fault = f"{problem}: damping; request stand_up to recover"
                 self._set_reason(self._latched_fault, LEVEL_ERROR)
                 return self._damping_command(t)
             if self._effective == MODE_WALK or self._ramp is None:
                 # walking stopped: back to the standing pose from wherever the legs are
-                self._start_ramp(t, self.standing_pose, self.params.stand_transition_duration, "stand")
+                self._start_ramp(t, self.standing_pose, self.params.stand_transition_duration)
             # waiting for the first plan after a walk request is normal; losing it while walking is not
             level = LEVEL_WARN if self._walked_since_stand else LEVEL_OK
             self._set_reason(f"{problem}: holding stand", level)
@@ -200,21 +199,20 @@ class LegController:
         p = self.params
         self._walked_since_stand = False
         if mode == MODE_STAND_UP:
-            self._start_ramp(t, self.standing_pose, p.stand_up_duration, "stand_up",
+            self._start_ramp(t, self.standing_pose, p.stand_up_duration,
                              gain_start=p.ramp_initial_gain_fraction,
                              gain_time=p.ramp_gain_fraction_of_duration * p.stand_up_duration)
         elif mode == MODE_SIT_DOWN:
-            self._start_ramp(t, self.lying_pose, p.sit_down_duration, "sit_down")
+            self._start_ramp(t, self.lying_pose, p.sit_down_duration)
         elif mode in (MODE_STAND, MODE_WALK):
-            self._start_ramp(t, self.standing_pose, p.stand_transition_duration, "stand")
+            self._start_ramp(t, self.standing_pose, p.stand_transition_duration)
         else:
-            self._ramp, self._ramp_kind = None, None
+            self._ramp = None
         for s in self.swing:
             s.reset()
 
-    def _start_ramp(self, t, goal, duration, kind, gain_start=1.0, gain_time=None):
+    def _start_ramp(self, t, goal, duration, gain_start=1.0, gain_time=None):
         self._ramp = PoseRamp(self._last_q, goal, t, duration, gain_start, gain_time)
-        self._ramp_kind = kind
 
     def _time_went_back(self, t):
         for s in self.swing:
@@ -367,8 +365,9 @@ class LegController:
             names = ", ".join(self.legs[k].geometry.name for k in sorted(unreachable))
             self._set_reason(f"swing target out of reach for {names}: clamped to the reach and limits",
                              LEVEL_WARN)
-        return self._finish(LegCommand(t=t, position=np.array(position), velocity=np.array(velocity),
-                                       kp=np.array(kp), kd=np.array(kd), torque=np.array(torque), mode=MODE_WALK))
+        x = np.array(position + velocity + kp + kd + torque)     # one buffer, five views
+        return self._finish(LegCommand(t=t, position=x[0:12], velocity=x[12:24], kp=x[24:36], kd=x[36:48],
+                                       torque=x[48:60], mode=MODE_WALK))
 
     def _plan_swings(self, plan):
         """The plan's swing data as plain values, converted once per plan."""
@@ -466,10 +465,11 @@ def _state_problem(state) -> str:
     try:
         arrays = (state.position, state.quaternion, state.linear_velocity, state.angular_velocity,
                   state.joint_positions, state.joint_velocities)
-        if tuple(a.shape for a in arrays) != _STATE_SHAPES or state.foot_contact.shape != (NUM_LEGS,):
+        if (state.position.shape, state.quaternion.shape, state.linear_velocity.shape,
+                state.angular_velocity.shape, state.joint_positions.shape, state.joint_velocities.shape,
+                state.foot_contact.shape) != _STATE_SHAPES:
             shapes = [np.shape(a) for a in arrays + (state.foot_contact,)]
-            return (f"robot state malformed (shapes {shapes}, expected "
-                    f"{list(_STATE_SHAPES) + [(NUM_LEGS,)]})")
+            return f"robot state malformed (shapes {shapes}, expected {list(_STATE_SHAPES)})"
         if not math.isfinite(state.t):
             return "non-finite robot state (time)"
         x = np.concatenate(arrays)
@@ -482,7 +482,7 @@ def _state_problem(state) -> str:
     return ""
 
 
-_STATE_SHAPES = ((3,), (4,), (3,), (3,), (NUM_JOINTS,), (NUM_JOINTS,))
+_STATE_SHAPES = ((3,), (4,), (3,), (3,), (NUM_JOINTS,), (NUM_JOINTS,), (NUM_LEGS,))
 
 
 def _forces_malformed(forces) -> str:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from df_common.conventions import FOOT_FRAMES, JOINT_NAMES, LEG_NAMES, NUM_LEGS
+from df_common.conventions import FOOT_FRAMES, JOINT_NAMES, LEG_NAMES
 
 _TWO_PI = 2.0 * math.pi
 _LIMIT_TOL = 1e-9

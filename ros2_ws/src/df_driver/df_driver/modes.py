@@ -10,7 +10,6 @@ Requests and what they do:
 - sit_down: from any mode but passive; ramps to the lying pose and holds it.
 """
 
-
 import numpy as np
 
 from df_common.types import (MODE_DAMPING, MODE_NAMES, MODE_PASSIVE, MODE_SIT_DOWN, MODE_STAND,
@@ -85,7 +84,8 @@ class ModeRequests:
         self.auto_walk = auto_walk
         self.changed = True          # the controller (re)initialises the mode's ramp when set
 
-    def request(self, name_or_int, current_effective: int):
+    def request(self, name_or_int):
+        """(accepted, message) for a mode name or MODE_* code; see the module docstring."""
         code = parse_mode(name_or_int)
         if code is None:
             names = ", ".join(MODE_NAMES[c] for c in sorted(MODE_NAMES))

@@ -31,7 +31,7 @@ class DriverParameters:
     stand_up_duration: float = 1.5        # [s] ramp from the entry pose to the SRDF standing pose
     sit_down_duration: float = 1.5        # [s] ramp from the entry pose to the lying pose
     stand_transition_duration: float = 0.5  # [s] ramp back to the standing pose when walking stops
-    ramp_initial_gain_fraction: float = 0.3  # gains (and weight feed-forward) at the start of stand-up
+    ramp_initial_gain_fraction: float = 0.6  # gains (and weight feed-forward) at the start of stand-up
     ramp_gain_fraction_of_duration: float = 0.5  # the gain ramp reaches full gains at this fraction
     lying_thigh: float = 1.1              # [rad] lying pose (hips stay at the standing pose's angle)
     lying_calf: float = -2.7              # [rad]

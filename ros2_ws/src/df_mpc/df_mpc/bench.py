@@ -33,11 +33,12 @@ TIGHT = dict(osqp_eps_abs=1e-9, osqp_eps_rel=1e-9, osqp_max_iter=1_000_000, max_
 
 
 def random_pushes(rng, duration, t0=0.5):
-    """Pushes of 20-60 N for 0.05-0.2 s every 0.3-0.8 s, mostly sideways."""
+    """Pushes of 40-120 N for 0.05-0.2 s every 0.3-0.8 s, mostly sideways: hard enough that
+    friction or force bounds are active in about 40 % of the problems, never a fall here."""
     pushes, t = [], t0
     while t < duration:
         heading = rng.choice([np.pi / 2, -np.pi / 2]) + rng.uniform(-0.6, 0.6)
-        magnitude = rng.uniform(20.0, 60.0)
+        magnitude = rng.uniform(40.0, 120.0)
         length = rng.uniform(0.05, 0.2)
         pushes.append(Push(t, length, magnitude * np.array([np.cos(heading), np.sin(heading), 0.0])))
         t += length + rng.uniform(0.3, 0.8)

@@ -117,28 +117,45 @@ class CentroidalModel:
         A_dt = A[0] * dt
         self.Ad_const = np.eye(NX) + A_dt + (A_dt @ A_dt) * 0.5
         self.Bd_const = B[0] * dt + (A_dt @ B[0]) * (0.5 * dt)
+        # I^-1 [r]x = sum_j r_j I^-1 [e_j]x: row j of a (3, 9) matrix, so K = r @ _inertia_skew.
+        self._inertia_skew = np.stack([(self.inertia_inv @ skew(e)).reshape(9) for e in np.eye(3)])
 
     def blocks(self, yaw, lever_arms):
-        """Per-step parts of Ad and Bd: rot (N, 3, 3) = Rz^T dt, b_rpy (N, 3, 12), b_omega (N, 3, 12)."""
-        dt = self.dt
-        Rz = yaw_rotations(yaw)
-        RzT = np.swapaxes(Rz, 1, 2)
-        inertia_inv_world = Rz @ self.inertia_inv @ RzT
-        torque = inertia_inv_world[:, None] @ skew(lever_arms)            # (N, 4, 3, 3)
-        n = Rz.shape[0]
-        b_omega = np.swapaxes(torque, 1, 2).reshape(n, 3, NU) * dt
-        b_rpy = (RzT @ b_omega) * (0.5 * dt)
-        return RzT * dt, b_rpy, b_omega
+        """Per-step parts of Ad and Bd for yaws (N,) and lever arms (N, 4, 3):
+            rot (N, 3, 3)            = Rz^T dt, Ad's rpy <- w block
+            b_rpy (N, 4, 3, 3)       b_rpy[k, i, a, c]   = Bd[k, rpy a, force 3i + c] = (Rz^T M_i)[a, c] dt^2 / 2
+            b_omega_t (N, 4, 3, 3)   b_omega_t[k, i, c, a] = Bd[k, w a, force 3i + c] = M_i[a, c] dt (transposed)
+        With r_b = Rz^T r (the lever arm in the yaw frame) and K = I^-1 [r_b]x, M = Rz K Rz^T, so
+        Rz^T M = K Rz^T and M^T = (K Rz^T)^T Rz^T. K is linear in r_b (one product with a
+        constant matrix); every product is a batch of 3-column matrices, which numpy does fast."""
+        yaw = np.asarray(yaw, dtype=float)
+        n = yaw.shape[0]
+        c, s = np.cos(yaw), np.sin(yaw)
+        Rz = np.zeros((n, 3, 3))
+        Rz[:, 0, 0] = c
+        Rz[:, 0, 1] = -s
+        Rz[:, 1, 0] = s
+        Rz[:, 1, 1] = c
+        Rz[:, 2, 2] = 1.0
+        RzT = np.ascontiguousarray(Rz.transpose(0, 2, 1))
+        r_b = np.asarray(lever_arms, dtype=float) @ Rz                   # rows r_i^T Rz = (Rz^T r_i)^T
+        K = (r_b.reshape(-1, 3) @ self._inertia_skew).reshape(n, 3 * NUM_LEGS, 3)
+        KRt = K @ RzT                                                     # rows (i, a): K_i Rz^T
+        b_rpy = (KRt * (0.5 * self.dt * self.dt)).reshape(n, NUM_LEGS, 3, 3)
+        KRt_t = KRt.reshape(n, NUM_LEGS, 3, 3).transpose(0, 1, 3, 2).reshape(n, 3 * NUM_LEGS, 3)
+        b_omega_t = (KRt_t @ RzT).reshape(n, NUM_LEGS, 3, 3)
+        b_omega_t *= self.dt
+        return RzT * self.dt, b_rpy, b_omega_t
 
     def discrete(self, yaw, lever_arms):
         """Zero-order-hold Ad (N, 13, 13), Bd (N, 13, 12) for yaws (N,) and lever arms (N, 4, 3)."""
-        rot, b_rpy, b_omega = self.blocks(np.atleast_1d(yaw), lever_arms)
+        rot, b_rpy, b_omega_t = self.blocks(np.atleast_1d(yaw), lever_arms)
         n = rot.shape[0]
         Ad = np.repeat(self.Ad_const[None], n, axis=0)
         Ad[:, I_RPY, I_OMEGA] += rot
         Bd = np.repeat(self.Bd_const[None], n, axis=0)
-        Bd[:, I_RPY] += b_rpy
-        Bd[:, I_OMEGA] += b_omega
+        Bd[:, I_RPY] += b_rpy.transpose(0, 2, 1, 3).reshape(n, 3, NU)
+        Bd[:, I_OMEGA] += b_omega_t.transpose(0, 3, 1, 2).reshape(n, 3, NU)
         return Ad, Bd
 
 
@@ -171,6 +188,34 @@ def com_to_base(body: BodyModel, rotation, com_position, angular_velocity, com_v
     """Inverse of base_to_com."""
     offset = rotation @ body.com_offset
     return com_position - offset, com_velocity - cross_rows(angular_velocity, offset)
+
+
+def rotate_by_rpy(v, rpy):
+    """Columns (x, y, z) of Rz(yaw) Ry(pitch) Rx(roll) v for a constant 3-vector v and (N, 3)
+    Euler angles: three plane rotations, fewer numpy calls than building the matrices."""
+    c, s = np.cos(rpy), np.sin(rpy)
+    cr, cp, cy, sr, sp, sy = c[:, 0], c[:, 1], c[:, 2], s[:, 0], s[:, 1], s[:, 2]
+    y1 = cr * v[1] - sr * v[2]
+    z1 = sr * v[1] + cr * v[2]
+    x2 = cp * v[0] + sp * z1
+    z2 = cp * z1 - sp * v[0]
+    return cy * x2 - sy * y1, sy * x2 + cy * y1, z2
+
+
+def shift_to_point(states, rpy_cols, offset, sign):
+    """states (N, 12) in BODY_STATE_FIELDS layout, moved in place to the point at `offset` (body
+    frame) from the one they describe (sign +1) or back (sign -1): p += s R o, v += s w x R o."""
+    ox, oy, oz = rotate_by_rpy(offset, rpy_cols)
+    if sign < 0:
+        ox, oy, oz = -ox, -oy, -oz
+    wx, wy, wz = states[:, 6], states[:, 7], states[:, 8]
+    states[:, 3] += ox
+    states[:, 4] += oy
+    states[:, 5] += oz
+    states[:, 9] += wy * oz - wz * oy
+    states[:, 10] += wz * ox - wx * oz
+    states[:, 11] += wx * oy - wy * ox
+    return states
 
 
 def rpy_rotations(rpy):

@@ -15,17 +15,15 @@ from df_mpc.rigid_body_sim import Push, RigidBodySim
 
 
 class SimplePlanner:
-    """Plans at the state's time t: contact from the gait; body reference at the commanded forward
-    speed along y = 0, level, at the standing height, from a desired position that integrates the
-    command and is held within max_position_error of the body (as MIT's Cheetah MPC does); footholds at the nominal stance offsets (the feet of the
+    """Plans at the state's time t: contact from the gait; body reference from the body's position
+    on at the commanded forward speed, along y = 0, level, at the standing height; footholds at the nominal stance offsets (the feet of the
     SRDF standing pose) ahead of the hip by half a stance of travel, plus the capture-point term
     sqrt(h / g) (v - v_cmd). The nominal stance pattern is centred under the CoM: the SRDF pose's
     feet centre lies 2 cm behind it, which a two-legged trot support line cannot hold without
     pushing the body forward all the time."""
 
     def __init__(self, body: BodyModel, gait: GaitParameters, horizon: int, dt: float, speed: float = 0.0,
-                 height: float = None, ground: float = 0.0, t_start: float = 0.0, apex: float = 0.07,
-                 max_position_error: float = 0.1):
+                 height: float = None, ground: float = 0.0, t_start: float = 0.0, apex: float = 0.07):
         self.body, self.gait, self.horizon, self.dt = body, gait, horizon, dt
         self.speed = float(speed)
         self.ground = ground
@@ -33,9 +31,6 @@ class SimplePlanner:
         self.t_start = t_start
         self.apex = apex
         self.feedback_gain = math.sqrt(self.height / body.gravity)
-        self.max_position_error = max_position_error
-        self._desired_x = None
-        self._last_t = None
         feet = np.array(body.nominal_feet, dtype=float)
         self.stance_offsets = feet.copy()
         self.stance_offsets[:, :2] += body.com_offset[:2] - feet[:, :2].mean(axis=0)
@@ -79,17 +74,8 @@ class SimplePlanner:
             swing_start = last_td[0] + gait.duty_factor * gait.period
             swing_end = swing_start + gait.swing_time
             foothold = self.foothold(state, swing_end)
-        x = float(state.position[0])
-        if self._desired_x is None:
-            self._desired_x = x
-        else:
-            self._desired_x += self.speed * (t - self._last_t)
-        self._last_t = t
-        e = self.max_position_error
-        self._desired_x = min(max(self._desired_x, x - e), x + e)
         ref = np.zeros((n, 12))
-        ref[:, 3] = self._desired_x + self.speed * dt * np.arange(1, n + 1)
-        ref[:, 4] = np.clip(0.0, state.position[1] - e, state.position[1] + e)
+        ref[:, 3] = state.position[0] + self.speed * dt * np.arange(1, n + 1)
         ref[:, 5] = self.height
         ref[:, 9] = self.speed
         return Plan(t0=t, dt=dt, gait=gait, contact=contact, body_reference=ref, foot_positions=feet,

@@ -22,17 +22,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from df_common.conventions import NUM_LEGS
-from df_common.rotations import matrix_to_rpy, quat_to_matrix
 from df_common.types import MpcSolution, Plan, RobotState
-from df_mpc.centroidal_model import BodyModel, CentroidalModel, base_to_com, com_to_base, rpy_rotations
+from df_mpc.centroidal_model import BodyModel, CentroidalModel, shift_to_point
 from df_mpc.parameters import MpcParameters
 from df_mpc.qp import CentroidalQp, QpResult
 
 
 TWO_PI = 2.0 * math.pi
-import os
-WARM = os.environ.get("WARM", "plain")
-LIN = os.environ.get("LIN", "ref")
+
 
 
 class MpcInputError(ValueError):
@@ -55,7 +52,25 @@ class Linearization:
 
 
 def _finite(a) -> bool:
-    return bool(np.all(np.isfinite(a)))
+    return bool(np.isfinite(a).all())
+
+
+def _all_finite(*arrays) -> bool:
+    """True when every entry is finite (a NaN or inf anywhere makes the sum non-finite)."""
+    return math.isfinite(float(np.concatenate([np.ravel(a) for a in arrays]).sum()))
+
+
+def _quaternion_rotation(q):
+    """Rotation matrix rows and (roll, pitch, yaw) of a unit (x, y, z, w) quaternion, as
+    df_common.rotations computes them (R = Rz Ry Rx), with float math (numpy is slow for one)."""
+    x, y, z, w = (float(v) for v in q)
+    k = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x * k, y * k, z * k, w * k
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    rpy = (math.atan2(r21, r22), -math.asin(min(max(r20, -1.0), 1.0)), math.atan2(r10, r00))
+    return ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)), rpy
 
 
 class CentroidalMpc:
@@ -77,6 +92,7 @@ class CentroidalMpc:
         self.fallback_count = 0
         self.solve_count = 0
         self._steps = np.arange(self.horizon, dtype=float)
+        self._com_offset = tuple(float(v) for v in body.com_offset)
 
     def reset(self):
         """Forget the previous solution (e.g. after a sim reset)."""
@@ -86,22 +102,30 @@ class CentroidalMpc:
 
     def check_inputs(self, state: RobotState, plan: Plan):
         n = self.horizon
-        if not state.is_finite():
+        for name, shape in (("position", (3,)), ("quaternion", (4,)), ("linear_velocity", (3,)),
+                            ("angular_velocity", (3,))):
+            if np.shape(getattr(state, name)) != shape:
+                raise MpcInputError(f"robot state {name} has shape {np.shape(getattr(state, name))}, expected {shape}")
+        try:
+            finite = math.isfinite(state.t) and _all_finite(state.position, state.quaternion, state.linear_velocity,
+                                                            state.angular_velocity)
+        except (TypeError, ValueError) as e:
+            raise MpcInputError(f"robot state is malformed: {e}") from e
+        if not finite:
             raise MpcInputError("robot state is not finite (NaN or inf): no forces computed")
-        if not np.linalg.norm(state.quaternion) > 0.5:
-            raise MpcInputError(f"robot state quaternion {state.quaternion} is not a rotation")
+        q = state.quaternion
+        if not q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] > 0.25:
+            raise MpcInputError(f"robot state quaternion {q} is not a rotation")
         if not plan.valid:
             raise MpcInputError(f"plan is marked invalid ({plan.status or 'no reason given'})")
-        if plan.horizon != n:
-            raise MpcInputError(f"plan horizon {plan.horizon} != MPC horizon {n}")
+        shapes = (("contact", (n, NUM_LEGS)), ("body_reference", (n, 12)), ("foot_positions", (n, NUM_LEGS, 3)))
+        for name, shape in shapes:
+            got = np.shape(getattr(plan, name))
+            if got != shape:
+                raise MpcInputError(f"plan.{name} has shape {got}, expected {shape} (MPC horizon {n})")
         if not math.isfinite(plan.dt) or abs(plan.dt - self.dt) > 1e-9:
             raise MpcInputError(f"plan dt {plan.dt} != MPC step {self.dt}")
-        shapes = {"contact": (n, NUM_LEGS), "body_reference": (n, 12), "foot_positions": (n, NUM_LEGS, 3)}
-        for name, shape in shapes.items():
-            value = np.asarray(getattr(plan, name))
-            if value.shape != shape:
-                raise MpcInputError(f"plan.{name} has shape {value.shape}, expected {shape}")
-        if not (math.isfinite(plan.t0) and _finite(plan.body_reference) and _finite(plan.foot_positions)):
+        if not (math.isfinite(plan.t0) and _all_finite(plan.body_reference, plan.foot_positions)):
             raise MpcInputError("plan is not finite (NaN or inf in t0, body_reference or foot_positions)")
         offset = state.t - plan.t0
         if not -self.dt <= offset <= (n - 1) * self.dt:
@@ -111,19 +135,25 @@ class CentroidalMpc:
     # --- the problem of one step ----------------------------------------------------------------
 
     def linearize(self, state: RobotState, plan: Plan) -> Linearization:
+        """The QP's data in CoM coordinates (see the module docstring for the time grid)."""
         n, dt, body = self.horizon, self.dt, self.body
-        R = quat_to_matrix(state.quaternion)
-        rpy = matrix_to_rpy(R)
-        omega = np.asarray(state.angular_velocity, dtype=float)
-        com, com_vel = base_to_com(body, R[None], np.asarray(state.position, dtype=float)[None], omega[None],
-                                   np.asarray(state.linear_velocity, dtype=float)[None])
-        x0 = np.concatenate((rpy, com[0], omega, com_vel[0], (body.gravity,)))
+        R, rpy = _quaternion_rotation(state.quaternion)
+        cx, cy, cz = self._com_offset
+        ox, oy, oz = (r[0] * cx + r[1] * cy + r[2] * cz for r in R)
+        wx, wy, wz = (float(v) for v in state.angular_velocity)
+        px, py, pz = (float(v) for v in state.position)
+        vx, vy, vz = (float(v) for v in state.linear_velocity)
+        x0 = np.array((rpy[0], rpy[1], rpy[2], px + ox, py + oy, pz + oz, wx, wy, wz,
+                       vx + wy * oz - wz * oy, vy + wz * ox - wx * oz, vz + wx * oy - wy * ox, body.gravity))
 
         ref = np.array(plan.body_reference, dtype=float)
-        yaw = ref[:, 2]                                  # unwrapped, and within pi of the body's yaw
+        yaw = ref[:, 2]                          # unwrapped, and the first within pi of the body's yaw
         d = np.diff(yaw)
-        yaw[1:] = yaw[0] + np.cumsum(d - TWO_PI * np.round(d / TWO_PI))
-        yaw += TWO_PI * round((rpy[2] - yaw[0]) / TWO_PI)
+        if np.abs(d).max() > np.pi:
+            yaw[1:] = yaw[0] + np.cumsum(d - TWO_PI * np.round(d / TWO_PI))
+        turns = round((rpy[2] - yaw[0]) / TWO_PI)
+        if turns:
+            yaw += TWO_PI * turns
         offset = (state.t - plan.t0) / dt
         contact = np.asarray(plan.contact, dtype=bool)
         feet = np.asarray(plan.foot_positions, dtype=float)
@@ -135,26 +165,13 @@ class CentroidalMpc:
             ref = ref[j0] * (1.0 - w) + ref[np.minimum(j0 + 1, n - 1)] * w
             j = np.minimum(np.maximum(np.floor(steps + 1e-6), 0), n - 1).astype(int)
             contact, feet = contact[j], feet[j]
-        ref_com, ref_com_vel = base_to_com(body, rpy_rotations(ref[:, 0:3]), ref[:, 3:6], ref[:, 6:9], ref[:, 9:12])
-        ref[:, 3:6] = ref_com
-        ref[:, 9:12] = ref_com_vel
+        shift_to_point(ref, ref[:, 0:3], body.com_offset, +1)
         yaw_lin = np.empty(n)
         yaw_lin[0] = rpy[2]
         yaw_lin[1:] = ref[:-1, 2]
         com_lin = np.empty((n, 3))
-        com_lin[0] = com[0]
-        com_lin[1:] = ref_com[:-1]
-        if LIN == "prev" and self._last_good is not None:
-            res = self._last_good[3]
-            shift = (state.t - self._last_good[0].t) / dt
-            st = shift + np.arange(n) - 1.0        # predicted CoM at t + k dt: row k-1 at t_prev + k dt
-            j0 = np.minimum(np.maximum(np.floor(st), 0), n - 1).astype(int)
-            w = np.minimum(np.maximum(st - j0, 0.0), 1.0)[:, None]
-            pred = res.states[:, 3:6]
-            p = pred[j0] * (1 - w) + pred[np.minimum(j0 + 1, n - 1)] * w
-            com_lin[1:] = p[1:]
-        elif LIN == "extrap":
-            com_lin[1:] = com[0] + com_vel[0] * (dt * np.arange(1, n))[:, None]
+        com_lin[0] = x0[3:6]
+        com_lin[1:] = ref[:-1, 3:6]
         return Linearization(x0, ref, yaw_lin, feet - com_lin[:, None, :], contact, feet)
 
     # --- solve ----------------------------------------------------------------------------------
@@ -169,10 +186,7 @@ class CentroidalMpc:
         if self._last_good is not None:
             # OSQP's implicit warm start keeps its old slack A z, which no longer fits the new
             # bounds; starting from (z, y) recomputes it and halves the iterations.
-            if WARM == "shift":
-                self.qp.warm_start_shifted(self._last_good[3], (state.t - self._last_good[0].t) / self.dt)
-            elif WARM == "plain":
-                self.qp.warm_start(self._last_good[1], self._last_good[2])
+            self.qp.warm_start(self._last_good[1], self._last_good[2])
         # The first solve has nothing to fall back to: it gets no time limit (only max_iter).
         self.qp.set_time_limit(None if self._last_good is None else self.params.max_solve_ms * 1e-3)
         res = self.qp.solve()
@@ -184,7 +198,7 @@ class CentroidalMpc:
                               predicted_state=self._to_base(res.states), solve_time_ms=res.solve_time_s * 1e3,
                               iterations=res.iterations, status=res.status, fallback=False,
                               fallback_count=self.fallback_count, plan_t0=plan.t0)
-            self._last_good = (sol, res.z, res.y, res)
+            self._last_good = (sol, res.z, res.y)
         else:
             sol = self._fallback(state, plan, lin, res)
         sol.total_time_ms = (time.perf_counter() - t_start) * 1e3
@@ -201,16 +215,15 @@ class CentroidalMpc:
         return out
 
     def _to_base(self, states):
-        R = rpy_rotations(states[:, 0:3])
-        pos, vel = com_to_base(self.body, R, states[:, 3:6], states[:, 6:9], states[:, 9:12])
-        return np.concatenate((states[:, 0:3], pos, states[:, 6:9], vel), axis=1)
+        out = states.copy()
+        return shift_to_point(out, states[:, 0:3], self.body.com_offset, -1)
 
     def _fallback(self, state, plan, lin, res: QpResult) -> MpcSolution:
         reason = res.status if (_finite(res.z) and _finite(res.y)) else f"{res.status}, non-finite solution"
         if self._last_good is None:
             raise MpcSolveError(f"OSQP gave '{reason}' with no previous solution to fall back to: "
                                 "no forces computed")
-        last, z, y, _ = self._last_good
+        last, z, y = self._last_good
         shift = int(math.floor((state.t - last.t) / self.dt + 1e-6))
         if shift >= self.horizon or shift < 0:
             raise MpcSolveError(f"OSQP gave '{reason}' and the last solution ({last.t:.3f} s) does not "

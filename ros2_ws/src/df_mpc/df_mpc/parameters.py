@@ -40,12 +40,12 @@ class MpcParameters:
     mu: float = 0.6                   # friction coefficient of the pyramid
     f_min: float = 10.0               # normal force bounds of a stance foot [N]
     f_max: float = 200.0
-    max_solve_ms: float = 4.0         # OSQP time limit per solve; over it: fallback
-    osqp_eps_abs: float = 1e-3        # OSQP tolerances, in the scaled QP (forces / (m g)); chosen
-    osqp_eps_rel: float = 1e-3        # by the measurement in docs/mpc.md
+    max_solve_ms: float = 3.0         # OSQP time limit per solve; over it: fallback
+    osqp_eps_abs: float = 1e-4        # OSQP tolerances, in the scaled QP (forces / (m g)); chosen
+    osqp_eps_rel: float = 1e-4        # by the measurement in docs/mpc.md
     osqp_max_iter: int = 4000
-    osqp_check_termination: int = 10  # iterations between OSQP's convergence checks
-    osqp_scaling: int = 10            # OSQP's Ruiz equilibration passes (redone on every update)
+    osqp_check_termination: int = 5   # iterations between OSQP's convergence checks
+    osqp_scaling: int = 3             # OSQP's Ruiz equilibration passes (redone on every update)
     osqp_polishing: bool = False      # OSQP's active-set polishing step
     accept_inaccurate: bool = True    # use OSQP's "solved inaccurate" results (see docs/mpc.md)
 

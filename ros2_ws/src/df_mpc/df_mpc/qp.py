@@ -107,7 +107,7 @@ class CentroidalQp:
         ad_const = m.Ad_const[:NS, :NS]
         bd_const = m.Bd_const[:NS, :]
         rows, cols, const, kind, src = [], [], [], [], []
-        # kind 0: constant; 1: -rot[k-1 ...] (Rz^T dt of step k); 2: -s b_rpy; 3: -s b_omega
+        # kind 0: constant; 1: -rot (Rz^T dt of step k); 2: -s b_rpy; 3: -s b_omega_t (layouts: CentroidalModel.blocks)
 
         def add(r, c, value=0.0, source_kind=0, source=-1):
             rows.append(r), cols.append(c), const.append(value), kind.append(source_kind), src.append(source)
@@ -127,9 +127,11 @@ class CentroidalQp:
             for a, c in zip(*np.nonzero(bd_const)):                               # -(m g) Bd_const u~_k
                 add(r0 + a, cu + c, -s * bd_const[a, c])
             for a in range(3):
-                for c in range(NU):
-                    add(r0 + I_RPY.start + a, cu + c, 0.0, 2, (k * 3 + a) * NU + c)
-                    add(r0 + I_OMEGA.start + a, cu + c, 0.0, 3, (k * 3 + a) * NU + c)
+                for i in range(NUM_LEGS):
+                    for b in range(3):
+                        block = (k * NUM_LEGS + i) * 3
+                        add(r0 + I_RPY.start + a, cu + 3 * i + b, 0.0, 2, (block + a) * 3 + b)
+                        add(r0 + I_OMEGA.start + a, cu + 3 * i + b, 0.0, 3, (block + b) * 3 + a)
             for i in range(NUM_LEGS):
                 rf = self.n_dyn + (k * NUM_LEGS + i) * ROWS_PER_FOOT
                 cf = cu + 3 * i
@@ -152,6 +154,8 @@ class CentroidalQp:
         for source_kind in (1, 2, 3):
             pos = np.nonzero(kind == source_kind)[0]
             self._scatter.append((pos, src[pos]))
+        self._scaled_pos = np.nonzero(kind > 0)[0]
+        self._scaled_factor = np.where(kind[self._scaled_pos] == 1, -1.0, -self.force_scale)
         self._a_indices = A_ids.indices.copy()
         self._a_indptr = A_ids.indptr.copy()
         placeholders = np.where(kind > 0, 1.0, const)   # nothing in the pattern may be a zero at set-up
@@ -170,12 +174,13 @@ class CentroidalQp:
     def update(self, x0, x_ref, yaw, lever_arms, contact):
         """New data for x0 (13,), reference (N, 12), the linearization yaws (N,) and lever arms
         (N, 4, 3), and contact (N, 4) bool. Only data arrays change; the pattern stays as set up."""
-        rot, b_rpy, b_omega = self.model.blocks(yaw, lever_arms)
+        rot, b_rpy, b_omega_t = self.model.blocks(yaw, lever_arms)
         data = self._a_data
         (p_rot, s_rot), (p_rpy, s_rpy), (p_omega, s_omega) = self._scatter
-        data[p_rot] = -rot.reshape(-1)[s_rot]
-        data[p_rpy] = (-self.force_scale) * b_rpy.reshape(-1)[s_rpy]
-        data[p_omega] = (-self.force_scale) * b_omega.reshape(-1)[s_omega]
+        data[p_rot] = rot.reshape(-1)[s_rot]
+        data[p_rpy] = b_rpy.reshape(-1)[s_rpy]
+        data[p_omega] = b_omega_t.reshape(-1)[s_omega]
+        data[self._scaled_pos] *= self._scaled_factor
         # Right-hand side: where the dynamics take the reference (x0 for the first step) in one step,
         # less the next reference.
         start = np.empty_like(x_ref)
@@ -195,26 +200,6 @@ class CentroidalQp:
 
     def warm_start(self, z, y):
         self._osqp.warm_start(x=z, y=y)
-
-    def warm_start_shifted(self, previous: "QpResult", shift: float):
-        """Start from a previous solution moved `shift` steps later in time (rows interpolated,
-        the last one held), its states re-expressed against the current reference."""
-        n = self.horizon
-        steps = shift + self._steps
-        j0 = np.minimum(np.floor(steps), n - 1).astype(int)
-        j1 = np.minimum(j0 + 1, n - 1)
-        w = np.minimum(steps - j0, 1.0)[:, None]
-        z, y = previous.z, previous.y
-        states = previous.states
-        e = states[j0] * (1.0 - w) + states[j1] * w - self._x_ref
-        u = z[self.n_x:].reshape(n, NU)
-        u = u[j0] * (1.0 - w) + u[j1] * w
-        yd = y[:self.n_dyn].reshape(n, NS)
-        yd = yd[j0] * (1.0 - w) + yd[j1] * w
-        yf = y[self.n_dyn:].reshape(n, NUM_LEGS * ROWS_PER_FOOT)
-        yf = yf[j0] * (1.0 - w) + yf[j1] * w
-        self._osqp.warm_start(x=np.concatenate((e.reshape(-1), u.reshape(-1))),
-                              y=np.concatenate((yd.reshape(-1), yf.reshape(-1))))
 
     def solve(self) -> QpResult:
         res = self._osqp.solve(raise_error=False)

@@ -21,8 +21,6 @@ Plain floats inside (this runs several times per planning tick).
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from df_planner.beams import BeamGeometry
 from df_planner.kinematics import StandingGeometry
 from df_planner.parameters import PlannerParameters
@@ -129,8 +127,3 @@ class FootholdPlanner:
         ax, ay = target.aim
         clipped = target.beam_clipped or math.hypot(px - ax, py - ay) > CLIP_TOLERANCE
         return Foothold((px, py, top + self.r), valid, clipped, note)
-
-    def nominal_positions(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """(4, 2) nominal foot xy under a base at (x, y, yaw)."""
-        c, s = math.cos(yaw), math.sin(yaw)
-        return np.array([(x + c * ox - s * oy, y + s * ox + c * oy) for ox, oy in self._offsets])

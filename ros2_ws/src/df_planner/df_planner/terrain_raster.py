@@ -48,7 +48,7 @@ def boundary_segments(boxes):
     segs = []
     for b in boxes:
         others = [o for o in boxes if o is not b]
-        # Right edge x = x_max: outside is x > x_max.
+        # Vertical edges: outside x > x_max and x < x_min; then horizontal ones.
         for x, outward in ((b.x_max, +1), (b.x_min, -1)):
             cover = [(o.y_min, o.y_max) for o in others
                      if (o.x_min <= x < o.x_max if outward > 0 else o.x_min < x <= o.x_max)]

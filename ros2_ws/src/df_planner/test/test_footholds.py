@@ -47,14 +47,13 @@ def test_1000_random_states_on_the_beam_keep_every_foothold_on_its_top_within_th
     # 1,000 states in all over the three gaits (334 each).
     planner = FootstepPlanner(beam_map, PlannerParameters(gait=gait, duty_factor=d), go2_model)
     rng = np.random.default_rng(seed)
-    checked = on_beam = invalid = 0
+    on_beam = invalid = 0
     for state, twist in _random_states(rng, 334, (0.1, 2.9), make_state, standing_joints):
         plan = planner.plan(state, twist)
         assert plan.valid
         assert np.all(np.isfinite(plan.body_reference)) and np.all(np.isfinite(plan.foot_positions))
         invalid += int((~plan.foothold_valid).sum())
         for p in _planned_points(plan):
-            checked += 1
             assert p[2] == pytest.approx(0.3 + R, abs=1e-12), p        # on the top (foot centre r above)
             if 0.0 <= p[0] <= 3.0:
                 on_beam += 1

@@ -70,12 +70,14 @@ def go2_spec(params: SimParameters) -> mujoco.MjSpec:
     base.add_freejoint(name="root")
 
     # Collision geoms: classify the URDF's meshes by the body that holds them.
+    foot_meshes = set()
     for geom in list(spec.geoms):
         body = geom.parent.name
         leg = body.split("_")[0]
         if body == "base":
             group = "body"
         elif leg in LEG_NAMES and body.endswith("_foot"):
+            foot_meshes.add(geom.meshname)
             spec.delete(geom)               # the foot sphere below replaces the foot mesh
             continue
         elif leg in LEG_NAMES and body.endswith("_hip"):
@@ -90,6 +92,8 @@ def go2_spec(params: SimParameters) -> mujoco.MjSpec:
         geom.condim = 3
         geom.rgba = [0.75, 0.75, 0.78, 1.0] if group == "body" else [0.35, 0.35, 0.4, 1.0]
 
+    for name in foot_meshes:
+        spec.delete(spec.mesh(name))
     per_body = {}
     for geom in spec.geoms:
         body = geom.parent.name

@@ -16,8 +16,8 @@ import sys
 import time
 
 import rclpy
-from df_common import msg_conversions as conv
 from diagnostic_msgs.msg import DiagnosticArray
+from df_common import msg_conversions as conv
 from df_common.node_support import ERROR, OK, WARN, declare_dataclass_parameters, log_parameters
 from df_common.terrain import MapError, load_map
 from df_msgs.msg import FootContacts, LegCommand, SimStatus
@@ -39,8 +39,6 @@ from df_sim.sim_msgs import diagnostic_array, imu_as_state, sim_status_msg
 
 # rclpy's own /clock subscription is best effort, depth 1.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-
-
 # Services and parameter requests are served every this many wall seconds (an executor
 # spin_once costs 0.3-0.9 ms with rclpy; /leg_command has a wait set of its own).
 SERVICE_PERIOD = 0.02
@@ -109,6 +107,7 @@ class SimNode(Node):
         self.matcher = CommandMatcher()
         self.rtf = RealtimeFactor(window=1.0)
         self._pending = None            # synchronous mode: (stamp key, LegCommand) last received
+        self._last_answer = None        # (stamp key of the state answered, LegCommand)
         self._stalled = False
         self._reset_happened = False
         self.stale_commands = 0
@@ -162,6 +161,7 @@ class SimNode(Node):
             self.get_logger().warning(response.message)
             return response
         self._pending = None
+        self._last_answer = None
         self._stalled = False
         self._reset_happened = True
         self._was_fallen = False
@@ -182,7 +182,7 @@ class SimNode(Node):
         self.pub_odom.publish(conv.odom_msg(state))
         self.pub_imu.publish(conv.imu_msg(imu_as_state(state, imu), imu.linear_acceleration))
         self.pub_feet.publish(conv.foot_contacts_msg(state))
-        joints = conv.joint_state_msg(state)
+        joints = conv.joint_state_msg(state, effort=self.sim.measured_torques())
         self.pub_joints.publish(joints)
         self.matcher.published(_stamp_key(joints.header.stamp))
 
@@ -328,6 +328,10 @@ class SimNode(Node):
     def _wait_for_answer(self):
         """The command answering the last published state, or None after the timeout (one control
         tick of wall time while stalled)."""
+        if self._last_answer is not None and self._last_answer[0] == self.matcher.latest:
+            # The state went out again with the same stamp (latency_ticks after a reset): the
+            # answer already given still answers it.
+            return self._last_answer[1]
         deadline = time.monotonic() + (self.dt if self._stalled else self.config.sync_timeout)
         while rclpy.ok():
             if self._reset_happened:
@@ -338,6 +342,7 @@ class SimNode(Node):
                 key, command = pending
                 self._pending = None
                 if self.matcher.answers_latest(key) or (self._stalled and self.matcher.answers_recent(key)):
+                    self._last_answer = (self.matcher.latest, command)
                     return command
                 self.stale_commands += 1
             remaining = deadline - time.monotonic()

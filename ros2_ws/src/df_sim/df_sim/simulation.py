@@ -129,6 +129,7 @@ class Go2Simulation:
         self._last_command_time = self.time
         self._holding = self.params.hold_until_first_command
         self._watchdog = False
+        self._diverged = False
         self.rejected_commands = 0
         self.accepted_commands = 0
         self.last_rejection = ""
@@ -139,7 +140,7 @@ class Go2Simulation:
         self._apply_motor_command()
         mujoco.mj_forward(self.model, self.data)
         self._snapshot()
-        self._delay.reset((self._true_state, self._true_imu))
+        self._delay.reset((self._true_state, self._true_imu, self._true_torques))
         self._publish()
 
     # ---------------------------------------------------------------- commands
@@ -164,10 +165,12 @@ class Go2Simulation:
             self.rejected_commands += 1
             self.last_rejection = f"leg command rejected: {e}"
             return False, self.last_rejection
-        arrays = dict(zip(_COMMAND_FIELDS, stacked))
-        self._command = arrays
+        self._command = dict(zip(_COMMAND_FIELDS, stacked))
         self._last_command_time = self.time
-        self._holding = False
+        if self._holding:
+            # The robot is released now: the trial's pushes count from here, whatever the start-up took.
+            self._holding = False
+            self._pushes.reset(self.seed, self.time)
         self._watchdog = False
         self.accepted_commands += 1
         return True, ""
@@ -203,7 +206,7 @@ class Go2Simulation:
         """Advance one control tick (control_dt / timestep physics steps)."""
         m, d, p = self.model, self.data, self.params
         t = self.time
-        if self._holding or (self._falls.status.fallen and self._falls.status.reason.startswith("simulation")):
+        if self._holding or self._diverged:
             self._tick += 1
             d.time = self.time
             self._snapshot()
@@ -216,21 +219,29 @@ class Go2Simulation:
         self._push_force = force
         d.xfrc_applied[self.scene.base_body, 0:3] = force
         d.xfrc_applied[self.scene.base_body, 3:6] = torque
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        qpos = d.qpos.copy()
+        warnings = self._bad_state_warnings()
         mujoco.mj_step(m, d, nstep=self._steps)
         self._tick += 1
         d.time = self.time
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            # Never publish NaN: restore the last good state, stop the physics, report a fall.
+        if self._bad_state_warnings() != warnings or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            # MuJoCo found a bad state (and may have reset its data): never publish it. Restore the
+            # last good pose at rest, stop the physics, report a fall.
+            self._diverged = True
             d.qpos[:] = qpos
             d.qvel[:] = 0.0
             d.xfrc_applied[:] = 0.0
-            self._falls.latch(self.time, "simulation diverged (non-finite state): reset the trial")
+            self._falls.latch(self.time, "simulation diverged (bad MuJoCo state): reset the trial")
         self._apply_motor_command()
         mujoco.mj_forward(m, d)
         self._snapshot()
         self._falls.update(self.time, d, self._true_state.position, self._true_state.quaternion)
         self._publish()
+
+    def _bad_state_warnings(self) -> int:
+        w = self.data.warning
+        return (w[mujoco.mjtWarning.mjWARN_BADQPOS].number + w[mujoco.mjtWarning.mjWARN_BADQVEL].number
+                + w[mujoco.mjtWarning.mjWARN_BADQACC].number)
 
     # ---------------------------------------------------------------- state
     def _snapshot(self) -> None:
@@ -256,9 +267,8 @@ class Go2Simulation:
                     # Elliptic cones: efc_force holds (normal, tangent 1, tangent 2) in the contact
                     # frame, whose rows are the frame's axes in world coordinates.
                     forces[leg] += sign * (efc_force[a:a + 3] @ frames[i].reshape(3, 3))
-        # A foot is in contact when the ground pushes it up harder than the threshold (what a foot
-        # force sensor reads).
-        contact = forces[:, 2] > self.params.contact_force_threshold
+        # A foot is in contact while the ground pushes on it harder than the threshold.
+        contact = np.sqrt((forces * forces).sum(axis=1)) > self.params.contact_force_threshold
         quaternion = wxyz_to_xyzw(qpos[3:7])
         self._true_state = RobotState(
             t=self.time,
@@ -279,9 +289,10 @@ class Go2Simulation:
             acceleration = R.T @ (site_R @ acc_site)
         self._true_imu = ImuReading(t=self.time, orientation=quaternion.copy(), angular_velocity=omega_body,
                                     linear_acceleration=acceleration)
+        self._true_torques = d.actuator_force[self._acts].copy()
 
     def _publish(self) -> None:
-        state, imu = self._delay.push((self._true_state, self._true_imu))
+        state, imu, self._torques = self._delay.push((self._true_state, self._true_imu, self._true_torques))
         self._state, self._imu = self._noise.apply(state, imu, perturb_quaternion)
 
     def robot_state(self) -> RobotState:
@@ -311,8 +322,12 @@ class Go2Simulation:
         return self._holding
 
     def motor_torques(self) -> np.ndarray:
-        """The torque each motor applied in the last physics step [N m], JOINT_NAMES order."""
+        """The torque each motor applies now [N m], JOINT_NAMES order (ground truth)."""
         return self.data.actuator_force[self._acts].copy()
+
+    def measured_torques(self) -> np.ndarray:
+        """The motor torques as the robot reports them (JointState effort), with the state's latency."""
+        return self._torques
 
     def status(self) -> SimCoreStatus:
         f = self._falls.status

@@ -4,6 +4,7 @@ of the stack (df_driver is); it only gives the simulator a partner to measure ag
 
 import sys
 
+import numpy as np
 import rclpy
 from df_common import msg_conversions as conv
 from df_common.types import RobotState
@@ -13,8 +14,6 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from df_sim.stand_controller import StandController
-
-import numpy as np
 
 
 class StandNode(Node):

@@ -102,3 +102,19 @@ def test_noise_has_the_configured_spread_and_is_seeded(flat_map):
     assert np.array(imu_errors).std() == pytest.approx(0.1, rel=0.15)
     assert a.robot_state().is_finite()
     assert np.linalg.norm(a.robot_state().quaternion) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_pushes_count_from_the_release_of_the_held_robot(beam_map, stand):
+    p = SimParameters(push_enabled=True, push_start_time=0.2, push_ramp_time=0.0)
+    sim = Go2Simulation(beam_map, p)
+    for _ in range(500):                      # 1 s held at the start pose (a slow stack start-up)
+        sim.step_control()
+    assert not sim.status().push_force.any()
+    sim.set_command(stand.command(sim.robot_state()))
+    t_release = sim.time
+    while sim.time < t_release + 0.2 - 1e-9:
+        sim.step_control()
+        assert not sim.status().push_force.any()
+    sim.set_command(stand.command(sim.robot_state()))
+    sim.step_control()
+    assert np.linalg.norm(sim.status().push_force) > 0

@@ -2,8 +2,6 @@
 has not fallen."""
 
 import mujoco
-import numpy as np
-import pytest
 
 from df_common.rotations import rpy_to_quat, xyzw_to_wxyz
 from df_sim.params import SimParameters

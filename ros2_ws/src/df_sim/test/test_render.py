@@ -4,7 +4,6 @@ mujoco is imported there). Skipped, naming the missing package, where no backend
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest

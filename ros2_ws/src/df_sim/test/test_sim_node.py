@@ -2,6 +2,8 @@
 answers its last state, reports a stalled stack and steps on with damping, restarts a trial on
 /sim/reset; in real time its clock follows the wall clock."""
 
+import os
+import random
 import sys
 import time
 from pathlib import Path
@@ -96,8 +98,15 @@ def _diag_messages(tester):
 
 
 @pytest.fixture
-def tester():
-    rclpy.init()
+def domain():
+    """A DDS domain of this test's own: other runs on the machine (scripts/env.sh's default domain
+    42 included) must not see our sim, nor we theirs."""
+    return random.Random(os.getpid() * 1000 + time.monotonic_ns()).randint(150, 230)
+
+
+@pytest.fixture
+def tester(domain):
+    rclpy.init(domain_id=domain)
     t = _Tester()
     yield t
     t.node.destroy_node()
@@ -106,20 +115,30 @@ def tester():
 
 @pytest.mark.dds
 @pytest.mark.timeout(120)
-def test_synchronous_sim_steps_only_on_answers_stalls_visibly_and_resets(tester, tmp_path):
+def test_synchronous_sim_steps_only_on_answers_stalls_visibly_and_resets(tester, domain, tmp_path):
     argv = _sim_argv("synchronous:=true", "sync_timeout:=0.5")
-    with ManagedProcess(argv, env=loopback_env(), log_dir=tmp_path, name="sim_node") as sim:
+    with ManagedProcess(argv, env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
         # Before any answer the robot is held and the clock runs on after the timeout.
         assert tester.spin_until(lambda: len(tester.states) > 3, 30), sim.output()
-        # Lockstep: answer 100 states one by one; each next state is exactly one tick later.
-        answered = []
-        for _ in range(100):
+        # Our answers reach the sim only once our publisher has matched its subscription.
+        assert tester.spin_until(lambda: tester.pub.get_subscription_count() >= 1, 30)
+        tester.spin(0.5)
+        assert tester.spin_until(lambda: any("waiting for the first leg command" in m
+                                             for m in _diag_messages(tester)), 10)
+        # Lockstep: answer 150 states one by one; each next state is exactly one tick later and
+        # exactly one state comes per answer.
+        answered, arrivals = [], []
+        for _ in range(150):
             latest = tester.states[-1]
+            n = len(tester.states)
             tester.answer(latest)
             answered.append(_ns(latest))
             assert tester.spin_until(lambda: _ns(tester.states[-1]) > answered[-1], 5.0), sim.output()
-        steps = [b - a for a, b in zip(answered[50:], answered[51:])]
+            tester.spin(0.002)
+            arrivals.append(len(tester.states) - n)
+        steps = [b - a for a, b in zip(answered[100:], answered[101:])]
         assert steps == [TICK_NS] * len(steps)
+        assert arrivals[100:] == [1] * 50
         # No answer: nothing moves (within the timeout) ...
         waiting = _ns(tester.states[-1])
         n = len(tester.states)
@@ -149,8 +168,8 @@ def test_synchronous_sim_steps_only_on_answers_stalls_visibly_and_resets(tester,
 
 @pytest.mark.dds
 @pytest.mark.timeout(60)
-def test_realtime_sim_clock_follows_the_wall_clock(tester, tmp_path):
-    with ManagedProcess(_sim_argv(), env=loopback_env(), log_dir=tmp_path, name="sim_node") as sim:
+def test_realtime_sim_clock_follows_the_wall_clock(tester, domain, tmp_path):
+    with ManagedProcess(_sim_argv(), env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
         assert tester.spin_until(lambda: len(tester.clock) > 10, 30), sim.output()
         tester.clock.clear()
         t0 = time.monotonic()

@@ -76,3 +76,21 @@ def test_a_command_that_is_not_a_leg_command_is_rejected(flat_map):
     assert not accepted and reason.startswith("leg command rejected")
     accepted, _ = sim.set_command(LegCommand(t=math.nan))
     assert not accepted and sim.rejected_commands == 2
+
+
+def test_a_diverged_simulation_is_reported_as_a_fall_and_never_published(flat_map, stand):
+    sim = Go2Simulation(flat_map, SimParameters())
+    sim.set_command(stand.command(sim.robot_state()))
+    sim.step_control()
+    sim.data.qvel[6] = 1e12                  # beyond MuJoCo's bound: it flags the state as bad
+    sim.step_control()
+    status = sim.fall_status()
+    assert status.fallen and status.reason.startswith("simulation diverged")
+    for _ in range(5):
+        sim.step_control()
+        assert sim.robot_state().is_finite() and np.abs(sim.robot_state().joint_velocities).max() < 1e3
+    sim.reset()
+    assert not sim.fall_status().fallen
+    sim.set_command(stand.command(sim.robot_state()))
+    sim.step_control()
+    assert sim.true_state().is_finite() and not sim.fall_status().fallen
