@@ -2,6 +2,9 @@
 import os
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# Outside CI (which sets its own), pick a domain from the process id so parallel runs stay apart.
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+# CI sets a domain of its own (.ci/run); elsewhere each test run takes one from its process id, so
+# runs side by side on one machine (scripts/env.sh's default 42 included) stay apart.
+if not os.environ.get("CI"):
+    os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
+os.environ.setdefault("ROS_DOMAIN_ID", "77")
 os.environ.setdefault("PYTHONUNBUFFERED", "1")

@@ -239,3 +239,40 @@ def test_writer_errors_name_the_problem(tmp_path):
         w.write("/odom", b"", 1)
     with pytest.raises(BagError, match="reliability"):
         OfferedQos(reliability="sometimes")
+
+
+def _shape(node):
+    """The key structure of a YAML tree (mappings by key, lists by their first element)."""
+    if isinstance(node, dict):
+        return {k: _shape(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_shape(node[0])] if node else []
+    return type(node).__name__
+
+
+@pytest.mark.timeout(30)
+def test_metadata_yaml_has_the_structure_rosbags_writes_for_rosbag2_version_9(tmp_path):
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    from std_msgs.msg import String
+
+    data = serialize_message(String(data="hello"))
+    infinite = QosTime(9223372036, 854775807)
+    qos = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, infinite, infinite,
+              QosLiveliness.AUTOMATIC, infinite, False)
+    with Writer(tmp_path / "theirs", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        w.set_custom_data("k", "v")
+        conn = w.add_connection("/chatter", "std_msgs/msg/String", typestore=get_typestore(Stores.ROS2_JAZZY),
+                                offered_qos_profiles=[qos])
+        w.write(conn, 7, data)
+    with BagWriter(tmp_path / "ours", custom_data={"k": "v"}) as w:
+        w.add_topic("/chatter", "std_msgs/msg/String", [OfferedQos(history="keep_last", depth=10)])
+        w.write("/chatter", data, 7)
+    theirs = yaml.safe_load((tmp_path / "theirs" / "metadata.yaml").read_text())
+    ours = yaml.safe_load((tmp_path / "ours" / "metadata.yaml").read_text())
+    assert _shape(ours) == _shape(theirs)
+    t_info, o_info = theirs["rosbag2_bagfile_information"], ours["rosbag2_bagfile_information"]
+    assert o_info["topics_with_message_count"] == t_info["topics_with_message_count"]   # QoS, hash, counts
+    for key in ("version", "storage_identifier", "duration", "starting_time", "message_count", "custom_data"):
+        assert o_info[key] == t_info[key], key

@@ -309,18 +309,27 @@ class SimNode(Node):
                     self._report(OK, f"stack answering again at t={self.sim.time:.3f} s: lockstep resumed")
                 elif self._last_report is None or self._last_report[0] != OK:
                     self._report(OK, "running in lockstep with the stack")
+            elif self.sim.holding:
+                # Before the first command the clock stands still and the start state is sent again,
+                # so a trial starts at t = 0 however long the stack takes to come up.
+                if not self._stalled:
+                    self._stalled = True
+                    self._report(WARN, "waiting for the first leg command (robot held at the start "
+                                       f"pose, clock held at t={self.sim.time:.3f} s)")
+                self._publish_state()
+                if time.monotonic() >= self._next_diag:
+                    self._publish_status()
+                    self._publish_diagnostics()
+                self._serve_others()
+                continue
             else:
                 if not self._stalled:
                     self._stalled = True
                     self.stalls += 1
-                    if self.sim.holding:
-                        self._report(WARN, "waiting for the first leg command (robot held at the start "
-                                           "pose); sim clock runs on in real time meanwhile")
-                    else:
-                        self._report(ERROR, (
-                            f"stack stalled: no leg command for the state at t={self.sim.time:.3f} s within "
-                            f"{self.config.sync_timeout:g} s wall; stepping on in real time with the "
-                            "watchdog's damping until it answers"))
+                    self._report(ERROR, (
+                        f"stack stalled: no leg command for the state at t={self.sim.time:.3f} s within "
+                        f"{self.config.sync_timeout:g} s wall; stepping on in real time with the "
+                        "watchdog's damping until it answers"))
                 self.sim.engage_watchdog()
             self.sim.step_control()
             self._after_tick()
@@ -332,7 +341,11 @@ class SimNode(Node):
             # The state went out again with the same stamp (latency_ticks after a reset): the
             # answer already given still answers it.
             return self._last_answer[1]
-        deadline = time.monotonic() + (self.dt if self._stalled else self.config.sync_timeout)
+        if not self._stalled:
+            wait = self.config.sync_timeout
+        else:  # held at the start: offer the start state every 50 ms; stalled: one tick
+            wait = 0.05 if self.sim.holding else self.dt
+        deadline = time.monotonic() + wait
         while rclpy.ok():
             if self._reset_happened:
                 self._reset_happened = False

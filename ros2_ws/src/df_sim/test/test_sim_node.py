@@ -118,7 +118,7 @@ def tester(domain):
 def test_synchronous_sim_steps_only_on_answers_stalls_visibly_and_resets(tester, domain, tmp_path):
     argv = _sim_argv("synchronous:=true", "sync_timeout:=0.5")
     with ManagedProcess(argv, env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
-        # Before any answer the robot is held and the clock runs on after the timeout.
+        # Before any answer the robot is held, the clock stands still and the start state is repeated.
         assert tester.spin_until(lambda: len(tester.states) > 3, 30), sim.output()
         # Our answers reach the sim only once our publisher has matched its subscription.
         assert tester.spin_until(lambda: tester.pub.get_subscription_count() >= 1, 30)
