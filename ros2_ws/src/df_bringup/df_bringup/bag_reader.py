@@ -125,7 +125,8 @@ class Bag:
         self.path = Path(bag_dir)
         self.info = read_bag_info(self.path) if self.path.is_dir() else {}
         self.files = [_McapFile(p) for p in bag_files(self.path)]
-        self.complete = bool(self.info) and all(f.complete for f in self.files)
+        # complete: every file finished, and (for a bag directory) metadata.yaml written
+        self.complete = all(f.complete for f in self.files) and (bool(self.info) or self.path.is_file())
         self.topics = {}
         for f in self.files:
             for ch in f.channels.values():

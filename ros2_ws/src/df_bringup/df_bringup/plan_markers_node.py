@@ -1,6 +1,7 @@
 """plan_markers_node: /plan, /mpc/forces and /terrain/map in, /plan_markers
 (visualization_msgs/MarkerArray, frame odom) out at `rate` Hz, from the geometry of plan_markers.py.
-Each array starts with a DELETEALL marker, so legs and forces that went away disappear."""
+Each array starts with a DELETEALL marker, so legs and forces that went away disappear; a plan or
+MPC solution older than `max_plan_age` (wall time since it arrived) is no longer drawn."""
 
 import time
 
@@ -50,6 +51,7 @@ class PlanMarkersNode(Node):
         self._plan_wall = -float("inf")
         self._plan_fresh = False
         self._solution = None
+        self._solution_wall = -float("inf")
         self._terrain = []
         self._diagnostics = DiagnosticsReporter(self, "plan_markers")
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -71,6 +73,7 @@ class PlanMarkersNode(Node):
     def _on_forces(self, msg):
         try:
             self._solution = mpc_solution_from_msg(msg)
+            self._solution_wall = time.monotonic()
         except ValueError as e:
             self._diagnostics.report(WARN, f"MPC forces message not usable ({e}): no force arrows")
             self._solution = None
@@ -87,7 +90,8 @@ class PlanMarkersNode(Node):
         specs = list(self._terrain)
         fresh = time.monotonic() - self._plan_wall <= self.params.max_plan_age
         if fresh:
-            specs += self.markers.plan(self._plan, self._solution)
+            forces_fresh = time.monotonic() - self._solution_wall <= self.params.max_plan_age
+            specs += self.markers.plan(self._plan, self._solution if forces_fresh else None)
         if self._plan is not None and fresh != self._plan_fresh:
             if fresh:
                 self._diagnostics.report(OK, "showing the plan")

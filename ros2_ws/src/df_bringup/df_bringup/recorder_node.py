@@ -12,6 +12,7 @@ Two ways to take messages (parameter `take`, measured in docs/bags.md):
 Log time is the DDS reception time (system clock) or, with use_sim_time, the sim time when taken. SIGINT/SIGTERM never interrupt a write (StopGuard).
 """
 
+import heapq
 import importlib
 import json
 import signal
@@ -111,10 +112,6 @@ class RecorderNode(Node):
         definitions = MessageDefinitions()
         for s in specs:  # a type without a .msg definition fails here, not at its first message
             definitions.full_text(s.type)
-        bag_dir = resolve_bag_dir(self.params)
-        writer = BagWriter(bag_dir, definitions=definitions, compression=self.params.compression,
-                           trial_metadata=trial_metadata(self.params, bag_dir))
-        self.writer = ThreadedBagWriter(writer) if self.params.writer_thread else writer
         self._types = {s.name: s.type for s in specs}
         self._added = set()
         self._counts = dict.fromkeys(self._types, 0)
@@ -141,6 +138,11 @@ class RecorderNode(Node):
         if poll:
             self.create_timer(self.params.poll_period, self._poll)
         self.create_timer(self.params.status_period, self._report)
+        # The bag last: nothing above can leave an unfinished file behind (messages wait for spin).
+        bag_dir = resolve_bag_dir(self.params)
+        writer = BagWriter(bag_dir, definitions=definitions, compression=self.params.compression,
+                           trial_metadata=trial_metadata(self.params, bag_dir))
+        self.writer = ThreadedBagWriter(writer) if self.params.writer_thread else writer
         self.get_logger().info(f"recording {len(specs)} topics to {bag_dir} ({self.params.take})")
 
     def _log_time(self, info) -> int:
@@ -171,10 +173,11 @@ class RecorderNode(Node):
         self._last_seq[topic] = seq
 
     def _take_all(self) -> int:
-        """Take what every subscription holds and record it in reception order."""
-        batch = []
+        """Take what every subscription holds and record it, merged across topics by reception
+        time (each topic's own order is kept as taken)."""
+        per_topic = []
         for sub in self._subs:
-            topic = sub.topic_name
+            topic, taken_here = sub.topic_name, []
             for _ in range(self.params.queue_depth):
                 try:
                     taken = _take(sub)
@@ -182,11 +185,14 @@ class RecorderNode(Node):
                     break
                 if taken is None:
                     break
-                batch.append((taken[1].get("received_timestamp") or 0, topic, taken[0], taken[1]))
-        batch.sort(key=lambda item: item[0])
-        for received, topic, data, info in batch:
+                taken_here.append((taken[1].get("received_timestamp") or 0, topic, taken[0], taken[1]))
+            if taken_here:
+                per_topic.append(taken_here)
+        n = 0
+        for _, topic, data, info in heapq.merge(*per_topic, key=lambda item: item[0]):
             self._record(topic, data, info, self._log_time(info))
-        return len(batch)
+            n += 1
+        return n
 
     def _poll(self):
         with self._guard:
@@ -226,8 +232,9 @@ class RecorderNode(Node):
             self._diagnostics.report(OK, "recording", values)
 
     def close(self):
-        """Take what the subscriptions still hold and finish the bag. run_node calls this on
-        SIGINT/SIGTERM, after the context has shut down (so: logs without /rosout)."""
+        """Take what the subscriptions still hold and finish the bag. run_node calls this when
+        spinning ends (SIGINT/SIGTERM through StopGuard, or the context shut down elsewhere); the
+        closing line is logged without /rosout, which may be gone."""
         with self._guard:
             taken = self._take_all()
         try:

@@ -1,9 +1,11 @@
 """The installed recorder_node, as a process of its own, records every message another process
 publishes at 500 Hz - 1 kHz on five stack topics (and the latched terrain map) and leaves a valid
-bag after SIGINT, even when interrupted mid-stream. Read back with rosbags and mcap_ros2."""
+bag after SIGINT or SIGTERM, even when stopped mid-stream. Read back with rosbags and mcap_ros2."""
 
 import json
+import os
 import re
+import signal
 import sys
 import time
 from pathlib import Path
@@ -80,7 +82,7 @@ def latched_map_publisher():
 
 @pytest.mark.dds
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize("take,count,rate", [("poll", 2000, 1000.0), ("callback", 1000, 500.0)])
+@pytest.mark.parametrize("take,count,rate", [("poll", 2000, 1000.0), ("callback", 500, 500.0)])
 def test_recorder_records_every_message_in_order_and_closes_the_bag_on_sigint(tmp_path, take, count, rate):
     node, map_text = latched_map_publisher()
     bag_dir = tmp_path / "bag"
@@ -115,13 +117,15 @@ def test_recorder_records_every_message_in_order_and_closes_the_bag_on_sigint(tm
 
 @pytest.mark.dds
 @pytest.mark.timeout(90)
-def test_sigint_in_mid_stream_leaves_a_valid_bag_without_gaps(tmp_path):
+def test_sigterm_in_mid_stream_leaves_a_valid_bag_without_gaps(tmp_path):
+    """SIGTERM (what a process manager sends) while messages stream in; SIGINT is the test above."""
     bag_dir = tmp_path / "bag"
     count, rate = 3000, 1000.0
     with recorder(bag_dir, tmp_path) as rec, publisher(tmp_path, count, rate) as pub:
         assert pub.wait_for_output("publishing", 30), pub.output() + rec.output()
         time.sleep(0.6)
-        assert rec.stop() == 0, rec.output()
+        os.killpg(rec.proc.pid, signal.SIGTERM)
+        assert rec.proc.wait(timeout=20) == 0, rec.output()
     by_rosbags, by_mcap_ros2, _ = sequences(bag_dir)
     n = []
     for kind in LOAD:

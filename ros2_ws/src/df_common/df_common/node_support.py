@@ -78,10 +78,13 @@ class DiagnosticsReporter:
 
 
 
-def run_node(node_factory, args=None, executor_threads: int = 0) -> int:
-    """rclpy main loop for one node: build it, spin until SIGINT or shutdown, clean up, return an
-    exit code (0 on SIGINT, 1 when the node failed to start with a clear error)."""
+def run_node(node_factory, args=None, run=None) -> int:
+    """rclpy main loop for one node: build it, run it (`rclpy.spin`, or `run(node)` for a node that
+    drives its own loop) until SIGINT or shutdown, clean up, and return an exit code: 0 after SIGINT
+    (also one that comes while the node is still starting), 1 when it refused to start with a clear
+    error (bad parameters or map)."""
     import rclpy
+    from rclpy.exceptions import InvalidParameterTypeException, ParameterException
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args if args is not None else sys.argv)
@@ -89,18 +92,19 @@ def run_node(node_factory, args=None, executor_threads: int = 0) -> int:
     code = 0
     try:
         node = node_factory()
-        if executor_threads:
-            from rclpy.executors import MultiThreadedExecutor
-            ex = MultiThreadedExecutor(num_threads=executor_threads)
-            ex.add_node(node)
-            ex.spin()
-        else:
+        if run is None:
             rclpy.spin(node)
+        else:
+            run(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as e:  # bad parameters, bad map: say why and stop with a non-zero code
+    except (ValueError, ParameterException, InvalidParameterTypeException) as e:
         print(f"[error] {e}", file=sys.stderr, flush=True)
         code = 1
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT shut the context down while the node was still being built: a clean stop.
     finally:
         if node is not None:
             close = getattr(node, "close", None)

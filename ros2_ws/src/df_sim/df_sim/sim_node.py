@@ -18,13 +18,12 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from df_common import msg_conversions as conv
-from df_common.node_support import ERROR, OK, WARN, declare_dataclass_parameters, log_parameters
-from df_common.terrain import MapError, load_map
+from df_common.node_support import ERROR, OK, WARN, declare_dataclass_parameters, log_parameters, run_node
+from df_common.terrain import load_map
 from df_msgs.msg import FootContacts, LegCommand, SimStatus
 from df_msgs.srv import ResetSim
 from nav_msgs.msg import Odometry
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -380,24 +379,7 @@ class SimNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = SimNode()
-        node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (MapError, ValueError, InvalidParameterTypeException) as e:
-        # Bad parameters or map: say why and stop with a non-zero code.
-        print(f"[error] sim_node: {e}", file=sys.stderr, flush=True)
-        code = 1
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(SimNode, args, run=lambda node: node.run())
 
 
 if __name__ == "__main__":
