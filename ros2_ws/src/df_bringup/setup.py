@@ -29,6 +29,7 @@ setup(
             "plan_markers_node = df_bringup.plan_markers_node:main",
             "df_trial = df_bringup.trial:main",
             "df_campaign = df_bringup.campaign:main",
+            "recorder_benchmark = df_bringup.recorder_benchmark:main",
         ],
     },
 )

@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 
-from df_common.types import MODE_WALK
 from df_bringup.scoring import TrialTrace, score_trial
 from df_bringup.scripted_teleop import TwistSchedule
 from df_bringup.trial_config import (TrialConfig, build_dataclass, loop_timing, node_parameters,
@@ -84,8 +83,8 @@ class LockstepTrial:
                 for old in [k for k in outputs if k < key]:
                     del outputs[old]
             cmd = self.driver.step(state, plan, sol)
-            if sol is not None and cmd.mode == MODE_WALK:
-                ages.append((t - sol.t) * 1e3)
+            if np.isfinite(cmd.forces_t):
+                ages.append((t - cmd.forces_t) * 1e3)
             cmd_t.append(t)
             sim.set_command(cmd)
             sim.step_control()

@@ -5,6 +5,9 @@ import pytest
 
 from df_common.process_testing import ManagedProcess, loopback_env, node_executable
 
+# Extra arguments so a node started bare writes nothing outside the test's folder.
+EXTRA = {"recorder_node": lambda tmp: ["--ros-args", "-p", f"bag_root:={tmp}"]}
+
 NODES = [
     ("df_sim", "sim_node"),
     ("df_planner", "planner_node"),
@@ -23,7 +26,8 @@ NODES = [
 def test_node_starts_prints_parameters_and_stops_on_sigint(package, executable, tmp_path):
     path = node_executable(package, executable)
     assert path.parent.name == package and path.parent.parent.name == "lib"
-    with ManagedProcess([path], env=loopback_env(), log_dir=tmp_path) as proc:
+    argv = [path] + EXTRA.get(executable, lambda tmp: [])(tmp_path)
+    with ManagedProcess(argv, env=loopback_env(), log_dir=tmp_path) as proc:
         assert proc.wait_for_output("parameters:", timeout=30), proc.output()
         assert proc.alive(), proc.output()
         rc = proc.stop(timeout=10)

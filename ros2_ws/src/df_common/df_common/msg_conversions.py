@@ -238,6 +238,8 @@ def leg_command_to_msg(cmd: LegCommand) -> LegCommandMsg:
     msg.kp = np.asarray(cmd.kp, dtype=float)
     msg.kd = np.asarray(cmd.kd, dtype=float)
     msg.torque = np.asarray(cmd.torque, dtype=float)
+    if np.isfinite(cmd.forces_t):
+        msg.forces_stamp = time_to_msg(cmd.forces_t)
     return msg
 
 
@@ -250,4 +252,5 @@ def leg_command_from_msg(msg: LegCommandMsg) -> LegCommand:
         kd=np.array(msg.kd, dtype=float),
         torque=np.array(msg.torque, dtype=float),
         mode=int(msg.mode),
+        forces_t=time_from_msg(msg.forces_stamp) if (msg.forces_stamp.sec or msg.forces_stamp.nanosec) else float("nan"),
     )

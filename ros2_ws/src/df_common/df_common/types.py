@@ -105,6 +105,7 @@ class LegCommand:
     kd: np.ndarray = field(default_factory=lambda: np.zeros(NUM_JOINTS))
     torque: np.ndarray = field(default_factory=lambda: np.zeros(NUM_JOINTS))
     mode: int = MODE_PASSIVE
+    forces_t: float = float("nan")   # time of the state the applied MPC forces were solved from
 
     def is_finite(self) -> bool:
         return all(np.all(np.isfinite(a)) for a in (

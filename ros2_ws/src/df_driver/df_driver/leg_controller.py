@@ -128,6 +128,10 @@ class LegController:
             cmd = self._damping_command(self._safe_time(state))
             self._set_reason(self._latched_fault, LEVEL_ERROR)
         self._effective = cmd.mode
+        checked = self._forces_checked
+        if (self._forces_now is not None and checked is not None and checked[0] is forces
+                and checked[1] == cmd.t and cmd.mode not in (MODE_DAMPING, MODE_PASSIVE)):
+            cmd.forces_t = forces.t
         return cmd
 
     # --- the tick --------------------------------------------------------------------------------

@@ -3,12 +3,16 @@
 # from: docs/mpc.md. Set use_sim_time at launch in simulation.
 mpc_node:
   ros__parameters:
-    # node
-    rate_hz: 200.0              # solves per second of (sim) time, >= 100
-    max_state_age: 0.02         # [s] newest robot state older than this: publish nothing
-    max_plan_age: 0.1           # [s] plan t0 older than the state by more than this: publish nothing
-    # MPC
-    horizon: 15                 # N steps
+    # --- node (df_common.loop_timing: control_dt and mpc_every must equal df_planner's and df_driver's)
+    control_dt: 0.002           # [s] state tick
+    mpc_every: 4                # solve on every 4th state tick: 125 Hz of sim time (>= 100 Hz)
+    match_stamps: true          # sim: solve from the tick whose /joint_states, /odom and /plan stamps match
+    max_odom_skew: 0.02         # [s] /odom at most this far from /joint_states, else publish nothing
+    max_state_age: 0.02         # [s] /clock minus the state's stamp (use_sim_time only): older, publish nothing
+    max_plan_age: 0.1           # [s] state time minus the plan's t0: older, publish nothing
+    diagnostics_period: 1.0     # [s] wall time
+    # --- MPC (df_mpc.parameters.MpcParameters)
+    horizon: 15                 # N steps; a plan may cover more (df_planner's 16), the first N are used
     dt: 0.02                    # [s] step; the plan's dt must equal it
     state_weights: [0.25, 0.25, 10.0, 2.0, 20.0, 50.0, 0.01, 0.01, 0.3, 0.2, 2.0, 0.1]
                                 # roll pitch yaw x y z wx wy wz vx vy vz
@@ -16,7 +20,7 @@ mpc_node:
     mu: 0.6                     # friction pyramid
     f_min: 10.0                 # [N] normal force of a stance foot
     f_max: 200.0                # [N]
-    max_solve_ms: 3.0           # OSQP time limit; over it the previous solution, shifted, is used
+    max_solve_ms: 5.0           # OSQP time limit (wall); over it the previous solution, shifted, is used
     osqp_eps_abs: 1.0e-4        # in the scaled QP (forces / m g)
     osqp_eps_rel: 1.0e-4
     osqp_max_iter: 4000

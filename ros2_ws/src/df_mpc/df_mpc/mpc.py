@@ -118,19 +118,23 @@ class CentroidalMpc:
             raise MpcInputError(f"robot state quaternion {q} is not a rotation")
         if not plan.valid:
             raise MpcInputError(f"plan is marked invalid ({plan.status or 'no reason given'})")
-        shapes = (("contact", (n, NUM_LEGS)), ("body_reference", (n, 12)), ("foot_positions", (n, NUM_LEGS, 3)))
+        m = np.shape(plan.contact)[0] if np.ndim(plan.contact) == 2 else -1
+        if m < n:
+            raise MpcInputError(f"plan covers {m} steps, the MPC horizon is {n}: plan.contact has shape "
+                                f"{np.shape(plan.contact)}, expected ({n} or more, {NUM_LEGS})")
+        shapes = (("contact", (m, NUM_LEGS)), ("body_reference", (m, 12)), ("foot_positions", (m, NUM_LEGS, 3)))
         for name, shape in shapes:
             got = np.shape(getattr(plan, name))
             if got != shape:
-                raise MpcInputError(f"plan.{name} has shape {got}, expected {shape} (MPC horizon {n})")
+                raise MpcInputError(f"plan.{name} has shape {got}, expected {shape}")
         if not math.isfinite(plan.dt) or abs(plan.dt - self.dt) > 1e-9:
             raise MpcInputError(f"plan dt {plan.dt} != MPC step {self.dt}")
         if not (math.isfinite(plan.t0) and _all_finite(plan.body_reference, plan.foot_positions)):
             raise MpcInputError("plan is not finite (NaN or inf in t0, body_reference or foot_positions)")
         offset = state.t - plan.t0
-        if not -self.dt <= offset <= (n - 1) * self.dt:
+        if not -self.dt <= offset <= (m - 1) * self.dt:
             raise MpcInputError(f"plan t0 {plan.t0:.4f} s does not cover the state at {state.t:.4f} s "
-                                f"(offset {offset:+.4f} s, allowed [{-self.dt}, {(n - 1) * self.dt:.3f}])")
+                                f"(offset {offset:+.4f} s, allowed [{-self.dt}, {(m - 1) * self.dt:.3f}])")
 
     # --- the problem of one step ----------------------------------------------------------------
 
@@ -146,6 +150,7 @@ class CentroidalMpc:
         x0 = np.array((rpy[0], rpy[1], rpy[2], px + ox, py + oy, pz + oz, wx, wy, wz,
                        vx + wy * oz - wz * oy, vy + wz * ox - wx * oz, vz + wx * oy - wy * ox, body.gravity))
 
+        m = plan.contact.shape[0]                # plan steps (>= n)
         ref = np.array(plan.body_reference, dtype=float)
         yaw = ref[:, 2]                          # unwrapped, and the first within pi of the body's yaw
         d = np.diff(yaw)
@@ -160,11 +165,13 @@ class CentroidalMpc:
         if offset != 0.0:
             # Reference rows at t0 + (j+1) dt, read at t + (k+1) dt: fractional row offset + k.
             steps = offset + self._steps
-            j0 = np.minimum(np.maximum(np.floor(steps), 0), n - 1).astype(int)
+            j0 = np.minimum(np.maximum(np.floor(steps), 0), m - 1).astype(int)
             w = np.minimum(np.maximum(steps - j0, 0.0), 1.0)[:, None]
-            ref = ref[j0] * (1.0 - w) + ref[np.minimum(j0 + 1, n - 1)] * w
-            j = np.minimum(np.maximum(np.floor(steps + 1e-6), 0), n - 1).astype(int)
+            ref = ref[j0] * (1.0 - w) + ref[np.minimum(j0 + 1, m - 1)] * w
+            j = np.minimum(np.maximum(np.floor(steps + 1e-6), 0), m - 1).astype(int)
             contact, feet = contact[j], feet[j]
+        elif m > n:
+            ref, contact, feet = ref[:n], contact[:n], feet[:n]
         shift_to_point(ref, ref[:, 0:3], body.com_offset, +1)
         yaw_lin = np.empty(n)
         yaw_lin[0] = rpy[2]

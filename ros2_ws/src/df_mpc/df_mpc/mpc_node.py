@@ -1,148 +1,147 @@
 """mpc_node: the ROS wiring of CentroidalMpc.
 
-Subscribes /joint_states, /odom, /foot_contacts (robot state) and /plan; every 1 / rate_hz of the
-node's clock (sim time in simulation: use_sim_time) it solves from the newest state and plan and
-publishes /mpc/forces (df_msgs/MpcForces). Missing, stale or unusable inputs: nothing is
-published and the reason is logged once and put on /diagnostics (1 Hz)."""
+Subscribes /joint_states, /odom, /foot_contacts (the robot state) and /plan. On every MPC tick of
+df_common.loop_timing (every mpc_every-th state tick: 125 Hz of sim time by default) it solves
+from that tick's state against the plan stamped with the same time (match_stamps, simulation: it
+waits for that plan) or the newest plan (hardware), and publishes /mpc/forces (df_msgs/MpcForces)
+stamped with the state's time. Missing, stale or unusable inputs: nothing is published, the reason
+goes to the log once and to /diagnostics (on change and every diagnostics_period).
+"""
 
-import dataclasses
-
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from df_common import msg_conversions as conv
+from df_common.loop_timing import LoopTiming
+from df_common.node_support import OK, WARN, DiagnosticsReporter, declare_dataclass_parameters
+from df_common.node_support import log_parameters, run_node
 from df_msgs.msg import FootContacts, MpcForces
 from df_msgs.msg import Plan as PlanMsg
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from df_common.msg_conversions import mpc_solution_to_msg, plan_from_msg, robot_state_from_msgs
 from df_mpc.centroidal_model import body_model_from_urdf
 from df_mpc.monitor import MpcMonitor, input_problem
 from df_mpc.mpc import CentroidalMpc, MpcInputError, MpcSolveError
-from df_mpc.parameters import MpcNodeParameters, MpcParameters
-
-LEVELS = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
+from df_mpc.parameters import MpcNodeParameters, MpcParameters, check_node_and_mpc
 
 
-def _ros_value(value):
-    return list(value) if isinstance(value, tuple) else value
+def _stamp_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class MpcNode(Node):
     def __init__(self):
         super().__init__("mpc_node")
-        self.params = self._declare_parameters()
-        self.mpc = CentroidalMpc(self.params.mpc, body_model_from_urdf())
+        self.config = declare_dataclass_parameters(self, MpcNodeParameters())
+        mpc_params = declare_dataclass_parameters(self, MpcParameters())
+        check_node_and_mpc(self.config, mpc_params)
+        log_parameters(self)
+        self.mpc = CentroidalMpc(mpc_params, body_model_from_urdf())
+        self.timing = LoopTiming(control_dt=self.config.control_dt, mpc_every=self.config.mpc_every)
         self.monitor = MpcMonitor()
+        self.diagnostics = DiagnosticsReporter(self, "df_mpc: mpc_node")
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_forces = self.create_publisher(MpcForces, "/mpc/forces", reliable)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, reliable)
+        self.create_subscription(Odometry, "/odom", self._on_odom, reliable)
+        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, reliable)
+        self.create_subscription(PlanMsg, "/plan", self._on_plan, reliable)
+        self.create_timer(self.config.diagnostics_period, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
         self._joint_state = self._odom = self._contacts = None
         self._plan_msg = None
-        self._plan = None
-        self._last_state_t = None
-
-        sensor_qos = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, sensor_qos)
-        self.create_subscription(Odometry, "/odom", self._on_odom, sensor_qos)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_contacts, sensor_qos)
-        self.create_subscription(PlanMsg, "/plan", self._on_plan, sensor_qos)
-        self.forces_pub = self.create_publisher(MpcForces, "/mpc/forces", 10)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0 / self.params.rate_hz, self._tick)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self._plan = None                 # core Plan of _plan_msg, converted when first needed
+        self._last_block = None           # MPC tick block last solved
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.monitor.set_condition("waiting for /joint_states, /odom and /plan")
         self.get_logger().info(
-            f"MPC horizon {self.params.mpc.horizon} x {self.params.mpc.dt} s at {self.params.rate_hz} Hz, "
-            f"mass {self.mpc.body.mass:.3f} kg")
-
-    def _declare_parameters(self) -> MpcNodeParameters:
-        values = {}
-        node_fields = [f for f in dataclasses.fields(MpcNodeParameters) if f.name != "mpc"]
-        for f in node_fields + list(dataclasses.fields(MpcParameters)):
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-            values[f.name] = self.declare_parameter(f.name, _ros_value(default)).value
-        mpc_names = {f.name for f in dataclasses.fields(MpcParameters)}
-        mpc_values = {k: (tuple(v) if k == "state_weights" else v) for k, v in values.items() if k in mpc_names}
-        try:
-            return MpcNodeParameters(**{f.name: values[f.name] for f in node_fields}, mpc=MpcParameters(**mpc_values))
-        except ValueError as e:
-            self.get_logger().fatal(f"invalid parameter: {e}")
-            raise
+            f"MPC horizon {mpc_params.horizon} x {mpc_params.dt} s on every {self.config.mpc_every}th state "
+            f"tick ({self.config.rate_hz:g} Hz of sim time), body {self.mpc.body.mass:.3f} kg from the URDF")
 
     # --- inputs ---------------------------------------------------------------------------------
 
     def _on_joint_state(self, msg):
         self._joint_state = msg
+        self._try_solve()
 
     def _on_odom(self, msg):
         self._odom = msg
+        self._try_solve()
 
-    def _on_contacts(self, msg):
+    def _on_foot_contacts(self, msg):
         self._contacts = msg
 
     def _on_plan(self, msg):
         self._plan_msg = msg
-        self._plan = None            # converted on first use
+        self._plan = None
+        self._try_solve()
 
-    def _report(self, condition):
-        text = self.monitor.set_condition(condition)
-        if text is not None:
-            (self.get_logger().warn if condition else self.get_logger().info)(text)
+    # --- the MPC tick ---------------------------------------------------------------------------
 
-    # --- the control step -----------------------------------------------------------------------
-
-    def _tick(self):
-        now = self.get_clock().now().nanoseconds * 1e-9
-        state = None
-        if self._joint_state is not None and self._odom is not None:
-            try:
-                state = robot_state_from_msgs(self._joint_state, self._odom, self._contacts)
-            except ValueError as e:
-                self._report(f"robot state refused: {e}: no forces published")
-                return
-        if self._plan is None and self._plan_msg is not None:
-            try:
-                self._plan = plan_from_msg(self._plan_msg)
-            except ValueError as e:
-                self._report(f"plan refused: {e}: no forces published")
-                return
-        problem = input_problem(now, state, self._plan, self.params)
+    def _try_solve(self):
+        js, odom = self._joint_state, self._odom
+        if js is None or odom is None:
+            return
+        t_ns = _stamp_ns(js.header.stamp)
+        t = t_ns * 1e-9
+        if not self.timing.is_mpc_tick(t):
+            return
+        block = self.timing.tick_index(t) // self.timing.mpc_every
+        if block == self._last_block:
+            return
+        odom_ns = _stamp_ns(odom.header.stamp)
+        skew = abs(t_ns - odom_ns) * 1e-9
+        if skew > self.config.max_odom_skew:
+            self._report(f"/odom is {skew:.3f} s apart from /joint_states (max {self.config.max_odom_skew:.3f}): "
+                         "no forces published")
+            return
+        if self.config.match_stamps:
+            if odom_ns != t_ns:
+                return                     # the other half of this tick has not arrived yet
+            if self._plan_msg is not None and _stamp_ns(self._plan_msg.header.stamp) != t_ns \
+                    and t - _stamp_ns(self._plan_msg.header.stamp) * 1e-9 <= self.config.max_plan_age:
+                return                     # this tick's plan is still to come
+        try:
+            state = conv.robot_state_from_msgs(js, odom, self._contacts)
+            if self._plan is None and self._plan_msg is not None:
+                self._plan = conv.plan_from_msg(self._plan_msg)
+        except ValueError as e:
+            self._report(f"inputs refused: {e}: no forces published")
+            return
+        # The state's age against the clock is measured in sim time only: on hardware the robot's
+        # stamps and this machine's clock need not share a time base (the odom skew still applies).
+        now = self.get_clock().now().nanoseconds * 1e-9 if self._sim_time else t
+        problem = input_problem(max(now, t), state, self._plan, self.config)
         if problem is not None:
             self._report(problem)
             return
-        if state.t == self._last_state_t:
-            return                    # nothing new since the last solve
         try:
             sol = self.mpc.solve(state, self._plan)
         except (MpcInputError, MpcSolveError) as e:
-            self._report(f"{e}")
+            self._report(str(e))
             return
-        self._last_state_t = state.t
-        self._report(None)
-        self.forces_pub.publish(mpc_solution_to_msg(sol))
+        self._last_block = block
+        self.pub_forces.publish(conv.mpc_solution_to_msg(sol))
         self.monitor.record(sol)
+        self._report(None)
+
+    # --- reporting ------------------------------------------------------------------------------
+
+    def _report(self, condition):
+        if self.monitor.set_condition(condition) is not None:
+            self._publish_diagnostics()
 
     def _publish_diagnostics(self):
         level, message, values = self.monitor.summary()
-        status = DiagnosticStatus(level=LEVELS[level], name="df_mpc: mpc_node", message=message,
-                                  hardware_id="go2",
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(array)
+        self.diagnostics.report(level if level in (OK, WARN) else WARN, message, values)
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MpcNode()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(MpcNode, args=args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

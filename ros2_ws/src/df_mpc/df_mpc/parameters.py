@@ -4,7 +4,7 @@ Defaults are mirrored in config/df_mpc.yaml (key `mpc_node`); docs/mpc.md says w
 """
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 from df_common.conventions import BODY_STATE_FIELDS
 
@@ -40,7 +40,7 @@ class MpcParameters:
     mu: float = 0.6                   # friction coefficient of the pyramid
     f_min: float = 10.0               # normal force bounds of a stance foot [N]
     f_max: float = 200.0
-    max_solve_ms: float = 3.0         # OSQP time limit per solve; over it: fallback
+    max_solve_ms: float = 5.0         # OSQP time limit per solve (wall clock); over it: fallback
     osqp_eps_abs: float = 1e-4        # OSQP tolerances, in the scaled QP (forces / (m g)); chosen
     osqp_eps_rel: float = 1e-4        # by the measurement in docs/mpc.md
     osqp_max_iter: int = 4000
@@ -81,22 +81,42 @@ class MpcParameters:
 
 @dataclass
 class MpcNodeParameters:
-    """The node's own tunables (the MPC's are in MpcParameters)."""
-    rate_hz: float = 200.0            # solves per second of sim time
-    max_state_age: float = 0.02       # [s] sim time since the newest robot state
-    max_plan_age: float = 0.1         # [s] sim time between the plan's t0 and the state
-    mpc: MpcParameters = field(default_factory=MpcParameters)
+    """The node's own tunables (the MPC's are in MpcParameters). It solves on the MPC ticks of
+    df_common.loop_timing: every mpc_every-th state tick (control_dt apart), from that tick's
+    state, against the plan stamped with the same time (docs/interfaces.md)."""
+    control_dt: float = 0.002         # [s] state tick; must equal df_sim's, df_planner's, df_driver's
+    mpc_every: int = 4                # solve on every 4th state tick: 125 Hz of sim time
+    match_stamps: bool = True         # sim: /joint_states, /odom and /plan of one tick (same stamp)
+    max_odom_skew: float = 0.02       # [s] /odom at most this far from /joint_states (else: stale)
+    max_state_age: float = 0.02       # [s] /clock minus the state's stamp (use_sim_time only)
+    max_plan_age: float = 0.1         # [s] state time minus the plan's t0
+    diagnostics_period: float = 1.0   # [s] wall time between /diagnostics messages
 
     def __post_init__(self):
-        _check_number("rate_hz", self.rate_hz, 100.0, 1000.0)
+        _check_number("control_dt", self.control_dt, 0.0, 0.01, lo_open=True)
+        _check_int("mpc_every", self.mpc_every, 1, 100)
+        period = self.control_dt * self.mpc_every
+        if period > 0.01 + 1e-12:
+            raise ValueError(f"control_dt * mpc_every = {period:.4f} s: the MPC must run at 100 Hz or faster "
+                             "(design.md: 50 Hz grew a lateral force oscillation)")
+        if not isinstance(self.match_stamps, bool):
+            raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
+        _check_number("max_odom_skew", self.max_odom_skew, 0.0, 1.0)
         _check_number("max_state_age", self.max_state_age, 0.0, 1.0, lo_open=True)
         _check_number("max_plan_age", self.max_plan_age, 0.0, 1.0, lo_open=True)
-        if not isinstance(self.mpc, MpcParameters):
-            raise ValueError("mpc must be an MpcParameters")
-        horizon_time = self.mpc.horizon * self.mpc.dt
-        if self.max_plan_age >= horizon_time - self.mpc.dt:
-            raise ValueError(f"max_plan_age ({self.max_plan_age} s) must be shorter than the horizon "
-                             f"less one step ({horizon_time - self.mpc.dt:.3f} s)")
+        _check_number("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)
+
+    @property
+    def rate_hz(self) -> float:
+        return 1.0 / (self.control_dt * self.mpc_every)
+
+
+def check_node_and_mpc(node: MpcNodeParameters, mpc: MpcParameters):
+    """The plan may be up to max_plan_age old: the MPC reads it that much later, within its horizon."""
+    limit = (mpc.horizon - 1) * mpc.dt
+    if not node.max_plan_age < limit:
+        raise ValueError(f"max_plan_age ({node.max_plan_age} s) must be shorter than the horizon less one step "
+                         f"({limit:.3f} s)")
 
 
 def mpc_parameter_names():

@@ -6,12 +6,11 @@ import pytest
 from df_common.types import MpcSolution
 from df_mpc.monitor import OK, WARN, MpcMonitor, input_problem
 from df_mpc.parameters import MpcNodeParameters
-from test_mpc import standing_problem
 
 
 @pytest.fixture
-def inputs(body):
-    state, plan, _, _ = standing_problem(body, t=2.0)
+def inputs(standing_problem):
+    state, plan, _, _ = standing_problem(t=2.0)
     return state, plan
 
 

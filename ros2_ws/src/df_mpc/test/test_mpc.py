@@ -6,7 +6,7 @@ import pytest
 from df_common.gait import make_gait
 from df_common.rotations import rpy_to_quat
 from df_common.types import RobotState
-from df_mpc.closed_loop import SimplePlanner, standing_gait
+from df_mpc.closed_loop import SimplePlanner
 from df_mpc.mpc import CentroidalMpc, MpcInputError, MpcSolveError
 from df_mpc.parameters import MpcParameters
 from df_mpc.rigid_body_sim import RigidBodySim
@@ -16,27 +16,10 @@ from df_mpc.rigid_body_sim import RigidBodySim
 NO_LIMIT = dict(max_solve_ms=1000.0)
 
 
-def standing_problem(body, gait=None, speed=0.0, horizon=15, t=0.0, yaw=0.0, srdf_feet=False):
-    gait = gait or standing_gait()
-    planner = SimplePlanner(body, gait, horizon, 0.02, speed=speed)
-    sim = RigidBodySim(body)
-    sim.reset([0.3, -0.2, planner.height], rpy=[0.0, 0.0, yaw], t=t)
-    state = sim.state()
-    c, s = np.cos(yaw), np.sin(yaw)
-    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    offsets = body.nominal_feet if srdf_feet else planner.stance_offsets
-    feet = state.position + (Rz @ offsets.T).T
-    feet[:, 2] = planner.ground
-    plan = planner.plan(state, feet)
-    plan.body_reference[:, 2] = yaw
-    plan.body_reference[:, 4] = state.position[1]       # stay where it stands
-    return state, plan, feet, planner
-
-
-def test_standing_on_four_feet_carries_the_weight_split_as_the_geometry_says(body):
+def test_standing_on_four_feet_carries_the_weight_split_as_the_geometry_says(body, standing_problem):
     # The feet of the SRDF standing pose: their centre is 2 cm behind the CoM, so the front pair
     # carries 55 % of the weight.
-    state, plan, feet, _ = standing_problem(body, srdf_feet=True)
+    state, plan, feet, _ = standing_problem(srdf_feet=True)
     sol = CentroidalMpc(MpcParameters(**NO_LIMIT), body).solve(state, plan)
     f = sol.forces[0]
     assert f[:, 2].sum() == pytest.approx(body.weight, rel=0.01)
@@ -51,8 +34,8 @@ def test_standing_on_four_feet_carries_the_weight_split_as_the_geometry_says(bod
     assert f[2, 2] == pytest.approx(f[3, 2], abs=0.005 * body.weight)
 
 
-def test_standing_solution_predicts_the_body_staying_put(body):
-    state, plan, _, _ = standing_problem(body, yaw=2.5)
+def test_standing_solution_predicts_the_body_staying_put(body, standing_problem):
+    state, plan, _, _ = standing_problem(yaw=2.5)
     sol = CentroidalMpc(MpcParameters(**NO_LIMIT), body).solve(state, plan)
     # Within a millimetre; in the last steps the tiny effort weight lets the body sag by up to
     # one unsupported step's fall (g dt^2 / 2 = 2 mm): nothing after the horizon asks for more.
@@ -61,9 +44,9 @@ def test_standing_solution_predicts_the_body_staying_put(body):
     np.testing.assert_allclose(sol.predicted_state[:, 2], 2.5, atol=1e-3)
 
 
-def test_plan_read_one_step_later_is_the_plan_shifted_by_one_step(body):
+def test_plan_read_one_step_later_is_the_plan_shifted_by_one_step(body, standing_problem):
     mpc = CentroidalMpc(MpcParameters(**NO_LIMIT), body)
-    state, plan, _, _ = standing_problem(body, gait=make_gait("trot", 0.5, 0.15), speed=0.4, t=1.0)
+    state, plan, _, _ = standing_problem(gait=make_gait("trot", 0.5, 0.15), speed=0.4, t=1.0)
     later = dataclasses.replace(state, t=state.t + plan.dt)
     lin = mpc.linearize(later, plan)
     np.testing.assert_array_equal(lin.contact[:-1], plan.contact[1:])
@@ -98,11 +81,11 @@ def test_every_solution_keeps_friction_pyramid_and_force_bounds_and_swing_feet_g
         assert sol.status == "solved" and not sol.fallback
 
 
-def test_the_qp_is_set_up_once_and_only_its_data_change(body):
+def test_the_qp_is_set_up_once_and_only_its_data_change(body, standing_problem):
     mpc = CentroidalMpc(MpcParameters(**NO_LIMIT), body)
     solver = mpc.qp._osqp
     P0, _, A0, _, _ = mpc.qp.matrices()
-    state, plan, _, _ = standing_problem(body, gait=make_gait("walk", 0.75, 0.15), speed=0.4)
+    state, plan, _, _ = standing_problem(gait=make_gait("walk", 0.75, 0.15), speed=0.4)
     for k in range(12):
         plan.contact = np.roll(plan.contact, 1, axis=0)
         mpc.solve(dataclasses.replace(state, t=state.t + 0.001 * k), plan)
@@ -132,8 +115,8 @@ def _bad(state, plan, field, value, on="state"):
     ("plan", "t0", -1.0, "does not cover"),      # a stale plan: it ends before the state
     ("plan", "t0", 0.5, "does not cover"),       # a plan from the future
 ])
-def test_nan_or_stale_inputs_are_refused_with_a_clear_error(body, on, field, value, words):
-    state, plan, _, _ = standing_problem(body, t=0.0)
+def test_nan_or_stale_inputs_are_refused_with_a_clear_error(body, on, field, value, words, standing_problem):
+    state, plan, _, _ = standing_problem(t=0.0)
     mpc = CentroidalMpc(MpcParameters(**NO_LIMIT), body)
     mpc.solve(state, plan)
     bad_state, bad_plan = _bad(state, plan, field, value, on)
@@ -142,10 +125,10 @@ def test_nan_or_stale_inputs_are_refused_with_a_clear_error(body, on, field, val
     assert isinstance(MpcInputError("x"), ValueError)
 
 
-def test_over_budget_solves_fall_back_to_the_previous_solution_shifted(body):
+def test_over_budget_solves_fall_back_to_the_previous_solution_shifted(body, standing_problem):
     params = MpcParameters(max_solve_ms=0.1, accept_inaccurate=False)   # far under one solve
     mpc = CentroidalMpc(params, body)
-    state, plan, feet, planner = standing_problem(body, gait=make_gait("trot", 0.5, 0.15), speed=0.4)
+    state, plan, feet, planner = standing_problem(gait=make_gait("trot", 0.5, 0.15), speed=0.4)
     first = mpc.solve(state, plan)                       # the first solve has no time limit
     assert not first.fallback and first.status == "solved"
     pushed = dataclasses.replace(state, t=state.t + 0.02, linear_velocity=np.array([0.0, 0.5, 0.0]))
@@ -161,8 +144,8 @@ def test_over_budget_solves_fall_back_to_the_previous_solution_shifted(body):
         mpc.solve(late, planner.plan(late, feet))
 
 
-def test_a_failed_first_solve_raises_rather_than_guessing_forces(body):
+def test_a_failed_first_solve_raises_rather_than_guessing_forces(body, standing_problem):
     mpc = CentroidalMpc(MpcParameters(osqp_max_iter=1, accept_inaccurate=False), body)
-    state, plan, _, _ = standing_problem(body)
+    state, plan, _, _ = standing_problem()
     with pytest.raises(MpcSolveError, match="no previous solution"):
         mpc.solve(state, plan)

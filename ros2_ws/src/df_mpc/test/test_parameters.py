@@ -1,10 +1,11 @@
+import re
 from dataclasses import fields
 from pathlib import Path
 
 import pytest
 import yaml
 
-from df_mpc.parameters import MpcNodeParameters, MpcParameters
+from df_mpc.parameters import MpcNodeParameters, MpcParameters, check_node_and_mpc
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "df_mpc.yaml"
 
@@ -28,20 +29,33 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "df_mpc.yaml"
     ("accept_inaccurate", "yes", "accept_inaccurate"),
 ])
 def test_invalid_mpc_parameters_are_refused_naming_the_parameter(name, value, words):
-    with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ValueError, match=re.escape(words)):
         MpcParameters(**{name: value})
 
 
-@pytest.mark.parametrize("name, value", [("rate_hz", 50.0), ("max_state_age", 0.0), ("max_plan_age", 0.5)])
-def test_invalid_node_parameters_are_refused_naming_the_parameter(name, value):
-    with pytest.raises(ValueError, match=name):
+@pytest.mark.parametrize("name, value, words", [
+    ("mpc_every", 10, "100 Hz or faster"),        # 50 Hz: design.md's lateral oscillation
+    ("mpc_every", 0, "mpc_every"),
+    ("control_dt", 0.0, "control_dt"),
+    ("match_stamps", 1, "match_stamps"),
+    ("max_state_age", 0.0, "max_state_age"),
+    ("max_plan_age", 5.0, "max_plan_age"),
+])
+def test_invalid_node_parameters_are_refused_naming_the_parameter(name, value, words):
+    with pytest.raises(ValueError, match=words):
         MpcNodeParameters(**{name: value})
+
+
+def test_a_plan_age_beyond_the_horizon_is_refused():
+    check_node_and_mpc(MpcNodeParameters(), MpcParameters())
+    with pytest.raises(ValueError, match="max_plan_age"):
+        check_node_and_mpc(MpcNodeParameters(max_plan_age=0.2), MpcParameters(horizon=10))
 
 
 def test_config_yaml_mirrors_the_dataclass_defaults():
     values = yaml.safe_load(CONFIG.read_text())["mpc_node"]["ros__parameters"]
     expected = {f.name: getattr(MpcParameters(), f.name) for f in fields(MpcParameters)}
-    expected.update({f.name: getattr(MpcNodeParameters(), f.name) for f in fields(MpcNodeParameters) if f.name != "mpc"})
+    expected.update({f.name: getattr(MpcNodeParameters(), f.name) for f in fields(MpcNodeParameters)})
     got = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
     assert got == expected
     for name, value in values.items():      # ROS parameters are typed: a double must be written 1.0

@@ -16,3 +16,4 @@ float64[12] velocity     # target joint velocity [rad/s]
 float64[12] kp           # position gain [N m / rad]
 float64[12] kd           # velocity gain [N m s / rad]
 float64[12] torque       # feed-forward torque [N m]
+builtin_interfaces/Time forces_stamp  # stamp of the MPC forces (MpcForces.header.stamp) these torques apply; 0 when none

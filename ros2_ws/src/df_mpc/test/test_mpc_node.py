@@ -1,0 +1,166 @@
+"""mpc_node as a process over loopback DDS: forces on each MPC tick from the state and the plan
+stamped with it, nothing for a NaN or stale plan (the diagnostics say why), clean stop on SIGINT.
+Needs the built workspace (scripts/setup.sh; source scripts/env.sh)."""
+
+import os
+import sys
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)")
+
+from df_common import msg_conversions as conv  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_executable, wait_until  # noqa: E402
+
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(120)]
+
+TICK = 0.002
+
+
+def mpc_argv(*params):
+    try:
+        argv = [str(node_executable("df_mpc", "mpc_node"))]
+    except FileNotFoundError:
+        argv = [sys.executable, "-m", "df_mpc.mpc_node"]
+    argv += ["--ros-args"]
+    for p in params:
+        argv += ["-p", p]
+    return argv
+
+
+def test_mpc_node_answers_each_mpc_tick_and_refuses_bad_plans(tmp_path, body, standing_problem):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from df_msgs.msg import FootContacts, MpcForces, Plan as PlanMsg
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    domain = 100 + (os.getpid() + 71) % 100
+    forces, diagnostics = {}, []
+    rclpy.init(domain_id=domain)
+    node = rclpy.create_node("mpc_node_test")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub_js = node.create_publisher(JointState, "/joint_states", qos)
+    pub_odom = node.create_publisher(Odometry, "/odom", qos)
+    pub_fc = node.create_publisher(FootContacts, "/foot_contacts", qos)
+    pub_plan = node.create_publisher(PlanMsg, "/plan", qos)
+    node.create_subscription(MpcForces, "/mpc/forces", lambda m: forces.setdefault(
+        round(conv.time_from_msg(m.header.stamp), 6), conv.mpc_solution_from_msg(m)), qos)
+    node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+
+    def spin_until(predicate, timeout):
+        return wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.005), predicate())[1], timeout)
+
+    def said(text):
+        return any(text in s.message for d in diagnostics for s in d.status)
+
+    def send(k, plan_change=None):
+        state, plan, _, _ = standing_problem(t=k * TICK, horizon=16)     # df_planner's horizon
+        if plan_change is not None:
+            plan_change(plan)
+        if k % 4 == 0:
+            pub_plan.publish(conv.plan_to_msg(plan))
+        pub_fc.publish(conv.foot_contacts_msg(state))
+        pub_odom.publish(conv.odom_msg(state))
+        pub_js.publish(conv.joint_state_msg(state))
+        spin_until(lambda: False, 0.01)
+
+    try:
+        with ManagedProcess(mpc_argv(), env=loopback_env(domain_id=domain), log_dir=tmp_path) as proc:
+            assert spin_until(lambda: pub_js.get_subscription_count() > 0 and pub_plan.get_subscription_count() > 0
+                              and pub_odom.get_subscription_count() > 0, 40), proc.output()
+            # One solution per MPC tick (every 4th state), stamped with it, carrying the weight.
+            for k in range(0, 13):
+                send(k)
+            assert spin_until(lambda: {0.0, 0.008, 0.016, 0.024} <= set(forces), 20), (sorted(forces), proc.output())
+            assert set(forces) == {0.0, 0.008, 0.016, 0.024}
+            sol = forces[0.024]
+            assert sol.forces.shape == (15, 4, 3) and np.all(np.isfinite(sol.forces))
+            assert sol.forces[0, :, 2].sum() == pytest.approx(body.weight, rel=0.02)
+            assert sol.plan_t0 == pytest.approx(0.024) and not sol.fallback
+
+            # A NaN plan: nothing for that tick, and the reason on /diagnostics.
+            def poison(plan):
+                plan.body_reference[3, 5] = np.nan
+            for k in range(13, 17):
+                send(k, poison)
+            assert spin_until(lambda: said("plan is not finite"), 10), proc.output()
+            assert 0.032 not in forces
+
+            # Plans stop: once the last one is older than max_plan_age, the MPC says so.
+            for k in range(17, 80):
+                state, _, _, _ = standing_problem(t=k * TICK)
+                pub_odom.publish(conv.odom_msg(state))
+                pub_js.publish(conv.joint_state_msg(state))
+                spin_until(lambda: False, 0.003)
+            assert spin_until(lambda: said("s old (max 0.100): no forces published"), 10), proc.output()
+            assert max(forces) == 0.024
+            assert proc.alive()
+            rc = proc.stop()
+        out = proc.log_path.read_text(errors="replace")
+        assert rc == 0, out
+        assert "Traceback" not in out and "[error]" not in out, out
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def test_mpc_node_refuses_bad_parameters_with_the_reason(tmp_path):
+    with ManagedProcess(mpc_argv("mu:=-1.0"), env=loopback_env(), log_dir=tmp_path) as proc:
+        assert wait_until(lambda: not proc.alive(), 40)
+        rc = proc.stop()
+    out = proc.log_path.read_text(errors="replace")
+    assert rc == 1, out
+    assert "mu = -1.0 is outside the allowed range" in out and "Traceback" not in out, out
+
+
+def test_mpc_node_on_sim_time_refuses_a_state_older_than_the_clock(tmp_path, standing_problem):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from df_msgs.msg import MpcForces, Plan as PlanMsg
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    domain = 100 + (os.getpid() + 29) % 100
+    forces, diagnostics = [], []
+    rclpy.init(domain_id=domain)
+    node = rclpy.create_node("mpc_node_clock_test")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub_clock = node.create_publisher(Clock, "/clock", 10)
+    pub_js = node.create_publisher(JointState, "/joint_states", qos)
+    pub_odom = node.create_publisher(Odometry, "/odom", qos)
+    pub_plan = node.create_publisher(PlanMsg, "/plan", qos)
+    node.create_subscription(MpcForces, "/mpc/forces", forces.append, qos)
+    node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+
+    def spin_until(predicate, timeout):
+        return wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.005), predicate())[1], timeout)
+
+    def tick(clock_t, k):
+        pub_clock.publish(Clock(clock=conv.time_to_msg(clock_t)))
+        spin_until(lambda: False, 0.05)
+        state, plan, _, _ = standing_problem(t=k * TICK)
+        pub_plan.publish(conv.plan_to_msg(plan))
+        pub_odom.publish(conv.odom_msg(state))
+        pub_js.publish(conv.joint_state_msg(state))
+        spin_until(lambda: False, 0.05)
+
+    try:
+        with ManagedProcess(mpc_argv("use_sim_time:=true"), env=loopback_env(domain_id=domain), log_dir=tmp_path) as proc:
+            assert spin_until(lambda: pub_js.get_subscription_count() > 0 and pub_clock.get_subscription_count() > 0,
+                              40), proc.output()
+            tick(1.0, 12)
+            assert spin_until(lambda: any("robot state is 0.976 s old (max 0.020)" in s.message
+                                          for d in diagnostics for s in d.status), 10), proc.output()
+            assert not forces
+            tick(0.024, 12)                     # the clock agrees with the state: solved
+            assert spin_until(lambda: forces, 10), proc.output()
+            assert conv.time_from_msg(forces[0].header.stamp) == pytest.approx(0.024)
+            rc = proc.stop()
+        assert rc == 0, proc.log_path.read_text(errors="replace")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
