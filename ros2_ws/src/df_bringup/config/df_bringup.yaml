@@ -4,7 +4,7 @@ recorder_node:
   ros__parameters:
     # "topic type [reliable|best_effort] [volatile|transient_local]"; default reliable volatile
     topics:
-      - "/clock rosgraph_msgs/msg/Clock"
+      - "/clock rosgraph_msgs/msg/Clock best_effort"
       - "/joint_states sensor_msgs/msg/JointState"
       - "/imu/data sensor_msgs/msg/Imu"
       - "/odom nav_msgs/msg/Odometry"

@@ -231,6 +231,11 @@ class RecorderNode(Node):
         else:
             self._diagnostics.report(OK, "recording", values)
 
+    @property
+    def stopping(self) -> bool:
+        """A stop signal came (run_node then treats an exception it caused as a clean stop)."""
+        return self._guard._stopping
+
     def close(self):
         """Take what the subscriptions still hold and finish the bag. run_node calls this when
         spinning ends (SIGINT/SIGTERM through StopGuard, or the context shut down elsewhere); the

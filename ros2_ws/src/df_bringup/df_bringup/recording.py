@@ -18,7 +18,7 @@ from df_bringup.msg_definitions import full_type_name
 
 # Every topic of the stack's graph, "topic type [reliable|best_effort] [volatile|transient_local]".
 DEFAULT_TOPICS = (
-    "/clock rosgraph_msgs/msg/Clock",
+    "/clock rosgraph_msgs/msg/Clock best_effort",
     "/joint_states sensor_msgs/msg/JointState",
     "/imu/data sensor_msgs/msg/Imu",
     "/odom nav_msgs/msg/Odometry",

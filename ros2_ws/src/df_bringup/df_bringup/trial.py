@@ -7,7 +7,6 @@ not run (a node died, the stack never started, bad arguments)."""
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -120,7 +119,7 @@ class StatusWatcher:
 
 
 def run_ros_trial(cfg: TrialConfig, bag_dir: Path = None, log=print, wall_timeout: float = None,
-                  domain_id: int = None) -> dict:
+                  domain_id: int = None, plot=None) -> dict:
     """Runs one trial through the nodes and returns its score (from the bag)."""
     import rclpy
 
@@ -169,6 +168,13 @@ def run_ros_trial(cfg: TrialConfig, bag_dir: Path = None, log=print, wall_timeou
                          f"(log {logs / 'recorder_node.log'})")
     trace = trace_from_bag(bag_dir)
     result = score_trial(trace, terrain)
+    if plot:
+        from df_bringup.campaign import plot_trajectories
+
+        outcome = "crossed" if result["success"] else result["reason"]
+        plot_trajectories([(f"{cfg.gait} d={cfg.duty_factor} {cfg.speed} m/s: {outcome}", trace, "tab:blue")],
+                          terrain, Path(plot), f"{terrain.name}: base path and measured touchdowns ({bag_dir.name})")
+        result["plot"] = str(plot)
     result.update(bag=str(bag_dir), wall_s=round(wall, 2), realtime_factor=round(sim_t / wall, 3) if wall > 0 else None,
                   gait=cfg.gait, duty_factor=cfg.duty_factor, speed=cfg.speed, seed=cfg.seed,
                   beam_width=terrain.beam_width, path="ros_nodes")
@@ -181,6 +187,7 @@ def main(argv=None):
     ap.add_argument("--bag", default=None, help="bag directory (default bags/<time>_<trial>)")
     ap.add_argument("--fast", action="store_true", help="run the cores in one process (no DDS, no bag)")
     ap.add_argument("--json", action="store_true", help="print only the JSON line")
+    ap.add_argument("--plot", default=None, help="write a top-view PNG of the base path and touchdowns here")
     a = ap.parse_args(argv)
     log = (lambda s: print(s, file=sys.stderr)) if a.json else print
     try:
@@ -190,7 +197,7 @@ def main(argv=None):
             result, _ = run_fast_trial(cfg)
             result.update(path="fast", gait=cfg.gait, duty_factor=cfg.duty_factor, speed=cfg.speed, seed=cfg.seed)
         else:
-            result = run_ros_trial(cfg, a.bag, log=log)
+            result = run_ros_trial(cfg, a.bag, log=log, plot=a.plot)
     except (ValueError, TrialError, FileNotFoundError) as e:
         print(json.dumps({"error": str(e)}))
         print(f"df_trial: {e}", file=sys.stderr)

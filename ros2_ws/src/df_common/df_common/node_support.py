@@ -102,9 +102,10 @@ def run_node(node_factory, args=None, run=None) -> int:
         print(f"[error] {e}", file=sys.stderr, flush=True)
         code = 1
     except Exception:
-        if rclpy.ok():
+        # A SIGINT that shut the context down while the node was being built, or that a node's own
+        # signal handling (`stopping`) turned into an exception inside an rclpy call: a clean stop.
+        if rclpy.ok() and not getattr(node, "stopping", False):
             raise
-        # SIGINT shut the context down while the node was still being built: a clean stop.
     finally:
         if node is not None:
             close = getattr(node, "close", None)

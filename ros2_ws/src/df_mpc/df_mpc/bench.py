@@ -15,6 +15,7 @@ import argparse
 import gc
 import json
 import sys
+from collections import Counter
 
 import numpy as np
 
@@ -92,41 +93,38 @@ def active_constraints(forces, contact, params, tol=0.01):
     return np.any(on_bound & contact, axis=1)
 
 
-def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 100.0, seed: int = 1,
+def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 125.0, seed: int = 1,
                   overrides: dict = None, body=None) -> dict:
+    """The benchmark of one horizon: the closed loop's own solves timed, then the same problems
+    solved tight for the u0 error and the share of problems with active constraints."""
     body = body if body is not None else body_model_from_urdf()
     params = MpcParameters(**{**dict(horizon=horizon), **(overrides or {})})
     gc.collect()
     problems, solutions, fallbacks, falls = record_problems(params, body, iterations, rate_hz, seed)
-    tight = CentroidalMpc(MpcParameters(**{**params.__dict__, **TIGHT}), body)
-    errors, active, active_u0, tight_iters = [], 0, 0, []
-    for (state, plan), sol in zip(problems, solutions):
-        if not plan.t0 <= state.t:      # (never: plans are made at the state's time)
-            continue
-        if state.t == 0.0:
-            tight.reset()
-        ref = tight.solve(state, plan)
-        tight_iters.append(ref.iterations)
-        contact = tight.linearize(state, plan).contact
+    tight, _ = replay(MpcParameters(**{**params.__dict__, **TIGHT}), body, problems)
+    probe = CentroidalMpc(params, body)
+    errors, active, active_u0 = [], 0, 0
+    for (state, plan), sol, ref in zip(problems, solutions, tight):
         errors.append(float(np.max(np.linalg.norm(sol.forces[0] - ref.forces[0], axis=1))))
-        steps = active_constraints(ref.forces, contact, params)
+        steps = active_constraints(ref.forces, probe.linearize(state, plan).contact, params)
         active += bool(steps.any())
         active_u0 += bool(steps[0])
     return {
         "horizon": horizon,
-        "problems": len(problems),
         "total_ms": _percentiles([s.total_time_ms for s in solutions]),
         "solve_ms": _percentiles([s.solve_time_ms for s in solutions]),
-        "iterations": _percentiles([s.iterations for s in solutions]),
         "u0_error_N": {"p50": float(np.percentile(errors, 50)), "p99": float(np.percentile(errors, 99)),
                        "max": float(np.max(errors))},
         "active_fraction": active / len(problems),
-        "active_u0_fraction": active_u0 / len(problems),
         "fallbacks": int(fallbacks),
+        "problems": len(problems),
+        "iterations": _percentiles([s.iterations for s in solutions]),
+        "active_u0_fraction": active_u0 / len(problems),
+        "statuses": dict(Counter(s.status for s in solutions)),
         "falls": int(falls),
-        "tight_iterations_p50": float(np.percentile(tight_iters, 50)),
-        "parameters": {k: v for k, v in params.__dict__.items() if k.startswith("osqp") or k in ("max_solve_ms",)}
-        | ({"overrides": overrides} if overrides else {}),
+        "tight_iterations_p50": float(np.percentile([s.iterations for s in tight], 50)),
+        "rate_hz": rate_hz,
+        "osqp": {k: v for k, v in params.__dict__.items() if k.startswith("osqp") or k == "max_solve_ms"},
     }
 
 
@@ -141,7 +139,7 @@ def replay(params: MpcParameters, body, problems):
     return out, mpc.fallback_count
 
 
-def tolerance_study(horizon: int = 16, iterations: int = 600, rate_hz: float = 100.0, seed: int = 1,
+def tolerance_study(horizon: int = 16, iterations: int = 600, rate_hz: float = 125.0, seed: int = 1,
                     candidates=None, body=None):
     """One recorded problem sequence (closed loop with the default MPC), solved by each candidate
     OSQP setting; u0 error against the tight solve of the same problems."""
@@ -150,8 +148,8 @@ def tolerance_study(horizon: int = 16, iterations: int = 600, rate_hz: float = 1
     problems, _, _, _ = record_problems(base, body, iterations, rate_hz, seed)
     tight, _ = replay(MpcParameters(**{**base.__dict__, **TIGHT}), body, problems)
     reference = np.array([s.forces[0] for s in tight])
-    candidates = candidates or [dict(osqp_eps_abs=e, osqp_eps_rel=e, osqp_check_termination=c)
-                                for e in (1e-3, 5e-4, 3e-4, 2e-4, 1e-4) for c in (5, 10)]
+    candidates = candidates or [dict(osqp_eps_abs=e, osqp_eps_rel=e, osqp_scaling=s)
+                                for s in (0, 3, 10) for e in (1e-3, 3e-4, 1e-4, 5e-5)]
     rows = []
     for cand in candidates:
         params = MpcParameters(**{**base.__dict__, "max_solve_ms": 1000.0, **cand})
@@ -189,7 +187,7 @@ def main(argv=None):
     parser.add_argument("--horizon", type=int, help="one horizon (default: 10, 16 and 20)")
     parser.add_argument("--json", action="store_true", help="one JSON object per horizon")
     parser.add_argument("--iterations", type=int, default=600, help="MPC problems per horizon (default 600)")
-    parser.add_argument("--rate", type=float, default=100.0, help="MPC rate of the closed loop [Hz]")
+    parser.add_argument("--rate", type=float, default=125.0, help="MPC rate of the closed loop [Hz] (the stack: 125)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", help="override an MpcParameters field")
     parser.add_argument("--tolerance-study", action="store_true",

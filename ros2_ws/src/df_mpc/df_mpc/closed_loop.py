@@ -15,12 +15,13 @@ from df_mpc.rigid_body_sim import Push, RigidBodySim
 
 
 class SimplePlanner:
-    """Plans at the state's time t: contact from the gait; body reference from the body's position
-    on at the commanded forward speed, along y = 0, level, at the standing height; footholds at the nominal stance offsets (the feet of the
-    SRDF standing pose) ahead of the hip by half a stance of travel, plus the capture-point term
-    sqrt(h / g) (v - v_cmd). The nominal stance pattern is centred under the CoM: the SRDF pose's
-    feet centre lies 2 cm behind it, which a two-legged trot support line cannot hold without
-    pushing the body forward all the time."""
+    """Plans at the state's time t. Contact from the gait (df_common.gait). Body reference: from
+    the body's x on at the commanded forward speed, y = 0, level, at the standing height. Footholds
+    under the hips: the nominal stance offsets (the SRDF standing pose's feet, centred under the
+    CoM) at the hip's predicted touchdown position, half a stance of travel ahead, plus the
+    capture-point term sqrt(h / g) (v - v_cmd). Centred, because the SRDF feet's centre lies 2 cm
+    behind the CoM, which a trot's two-foot support line cannot hold without pushing the body
+    forward all the time."""
 
     def __init__(self, body: BodyModel, gait: GaitParameters, horizon: int, dt: float, speed: float = 0.0,
                  height: float = None, ground: float = 0.0, t_start: float = 0.0, apex: float = 0.07):
@@ -106,7 +107,7 @@ class ClosedLoop:
     """MPC at rate_hz on RigidBodySim; forces held between solves; a foot pushes only while the
     gait has it in stance, and lands on the foothold of the latest plan."""
 
-    def __init__(self, mpc, planner: SimplePlanner, sim: RigidBodySim, rate_hz: float = 100.0,
+    def __init__(self, mpc, planner: SimplePlanner, sim: RigidBodySim, rate_hz: float = 125.0,
                  physics_dt: float = 0.001):
         self.mpc, self.planner, self.sim = mpc, planner, sim
         self.period = 1.0 / rate_hz

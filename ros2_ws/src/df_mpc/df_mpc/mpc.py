@@ -1,11 +1,12 @@
 """CentroidalMpc: from a robot state and the planner's plan to ground-reaction forces over the
 horizon, with a time budget and a fallback to the previous solution.
 
-Time grid: the MPC's step k covers [t + k dt, t + (k+1) dt) where t is the state's time. The plan
-was made at t0 <= t (the planner may run slower than the MPC), so the plan is read at the MPC's
-times: reference rows (at t0 + (j+1) dt) are interpolated linearly at t + (k+1) dt, and the contact
-and foot positions of step k are those of the plan step that contains t + k dt. With t = t0 this
-is the plan as it stands.
+Time grid: the MPC's step k covers [t + k dt, t + (k+1) dt) where t is the state's time. In the
+stack the plan is made from the same state (t0 = t, df_common.loop_timing); an older plan (a
+planner on its own clock, hardware) is read at the MPC's times: reference rows (at t0 + (j+1) dt)
+are interpolated linearly at t + (k+1) dt, the contact and foot positions of step k are those of
+the plan step that contains t + k dt, the last row held. A plan may cover more steps than the MPC
+(df_planner's default is 16): the extra rows serve that reading. plan.dt must equal the MPC's.
 
 Position of the body: RobotState and the plan carry the base origin; the MPC's model is the CoM
 (BodyModel.com_offset, from the URDF). States and references are moved to the CoM on the way in,
@@ -29,7 +30,6 @@ from df_mpc.qp import CentroidalQp, QpResult
 
 
 TWO_PI = 2.0 * math.pi
-
 
 
 class MpcInputError(ValueError):
@@ -191,8 +191,9 @@ class CentroidalMpc:
         lin = self.linearize(state, plan)
         self.qp.update(lin.x0, lin.reference, lin.yaw, lin.lever_arms, lin.contact)
         if self._last_good is not None:
-            # OSQP's implicit warm start keeps its old slack A z, which no longer fits the new
-            # bounds; starting from (z, y) recomputes it and halves the iterations.
+            # Start from the last accepted solution, not OSQP's own last iterate: that one may be
+            # a failed solve's, and its slack A z no longer fits the new bounds (warm_start
+            # recomputes it).
             self.qp.warm_start(self._last_good[1], self._last_good[2])
         # The first solve has nothing to fall back to: it gets no time limit (only max_iter).
         self.qp.set_time_limit(None if self._last_good is None else self.params.max_solve_ms * 1e-3)
@@ -230,7 +231,7 @@ class CentroidalMpc:
         if self._last_good is None:
             raise MpcSolveError(f"OSQP gave '{reason}' with no previous solution to fall back to: "
                                 "no forces computed")
-        last, z, y = self._last_good
+        last = self._last_good[0]
         shift = int(math.floor((state.t - last.t) / self.dt + 1e-6))
         if shift >= self.horizon or shift < 0:
             raise MpcSolveError(f"OSQP gave '{reason}' and the last solution ({last.t:.3f} s) does not "
@@ -239,7 +240,6 @@ class CentroidalMpc:
         # Never push with a foot the current plan has in the air.
         forces = np.where(lin.contact[:, :, None], last.forces[idx], 0.0)
         self.fallback_count += 1
-        self.qp.warm_start(z, y)   # OSQP's own iterate may be unusable after a failure
         return MpcSolution(t=state.t, dt=self.dt, forces=forces, predicted_state=last.predicted_state[idx].copy(),
                            solve_time_ms=res.solve_time_s * 1e3, iterations=res.iterations,
                            status=f"fallback: {reason}", fallback=True, fallback_count=self.fallback_count,

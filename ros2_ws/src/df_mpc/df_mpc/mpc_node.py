@@ -55,6 +55,7 @@ class MpcNode(Node):
         self._plan_msg = None
         self._plan = None                 # core Plan of _plan_msg, converted when first needed
         self._last_block = None           # MPC tick block last solved
+        self._pending = None              # (block, t_ns, joint_state, odom, contacts) to solve
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self.monitor.set_condition("waiting for /joint_states, /odom and /plan")
         self.get_logger().info(
@@ -65,10 +66,12 @@ class MpcNode(Node):
 
     def _on_joint_state(self, msg):
         self._joint_state = msg
+        self._capture_tick()
         self._try_solve()
 
     def _on_odom(self, msg):
         self._odom = msg
+        self._capture_tick()
         self._try_solve()
 
     def _on_foot_contacts(self, msg):
@@ -81,31 +84,39 @@ class MpcNode(Node):
 
     # --- the MPC tick ---------------------------------------------------------------------------
 
-    def _try_solve(self):
+    def _capture_tick(self):
+        """Keep the state of the newest MPC tick until it is solved: its plan may arrive after the
+        next state ticks (the driver applies forces a tick later, so the sim runs ahead by one)."""
         js, odom = self._joint_state, self._odom
         if js is None or odom is None:
             return
         t_ns = _stamp_ns(js.header.stamp)
-        t = t_ns * 1e-9
-        if not self.timing.is_mpc_tick(t):
+        if not self.timing.is_mpc_tick(t_ns * 1e-9):
             return
-        block = self.timing.tick_index(t) // self.timing.mpc_every
-        if block == self._last_block:
+        block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every
+        if block == self._last_block or (self._pending is not None and self._pending[0] == block):
             return
         odom_ns = _stamp_ns(odom.header.stamp)
+        if self.config.match_stamps and odom_ns != t_ns:
+            return                         # the other half of this tick has not arrived yet
         skew = abs(t_ns - odom_ns) * 1e-9
         if skew > self.config.max_odom_skew:
             self._report(f"/odom is {skew:.3f} s apart from /joint_states (max {self.config.max_odom_skew:.3f}): "
                          "no forces published")
             return
-        if self.config.match_stamps:
-            if odom_ns != t_ns:
-                return                     # the other half of this tick has not arrived yet
-            if self._plan_msg is not None and _stamp_ns(self._plan_msg.header.stamp) != t_ns \
-                    and t - _stamp_ns(self._plan_msg.header.stamp) * 1e-9 <= self.config.max_plan_age:
+        self._pending = (block, t_ns, js, odom, self._contacts)
+
+    def _try_solve(self):
+        if self._pending is None:
+            return
+        block, t_ns, js, odom, contacts = self._pending
+        t = t_ns * 1e-9
+        if self.config.match_stamps and self._plan_msg is not None:
+            plan_ns = _stamp_ns(self._plan_msg.header.stamp)
+            if plan_ns != t_ns and t - plan_ns * 1e-9 <= self.config.max_plan_age:
                 return                     # this tick's plan is still to come
         try:
-            state = conv.robot_state_from_msgs(js, odom, self._contacts)
+            state = conv.robot_state_from_msgs(js, odom, contacts)
             if self._plan is None and self._plan_msg is not None:
                 self._plan = conv.plan_from_msg(self._plan_msg)
         except ValueError as e:
@@ -124,6 +135,7 @@ class MpcNode(Node):
             self._report(str(e))
             return
         self._last_block = block
+        self._pending = None
         self.pub_forces.publish(conv.mpc_solution_to_msg(sol))
         self.monitor.record(sol)
         self._report(None)

@@ -4,7 +4,7 @@ Defaults are mirrored in config/df_mpc.yaml (key `mpc_node`); docs/mpc.md says w
 """
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from df_common.conventions import BODY_STATE_FIELDS
 
@@ -117,7 +117,3 @@ def check_node_and_mpc(node: MpcNodeParameters, mpc: MpcParameters):
     if not node.max_plan_age < limit:
         raise ValueError(f"max_plan_age ({node.max_plan_age} s) must be shorter than the horizon less one step "
                          f"({limit:.3f} s)")
-
-
-def mpc_parameter_names():
-    return tuple(f.name for f in fields(MpcParameters))

@@ -32,7 +32,7 @@ import osqp
 import scipy.sparse as sp
 
 from df_common.conventions import NUM_LEGS
-from df_mpc.centroidal_model import I_G, I_OMEGA, I_RPY, NU, NX, CentroidalModel
+from df_mpc.centroidal_model import I_G, I_OMEGA, I_RPY, NU, CentroidalModel
 
 NS = 12              # state variables per step in the QP (the model's 13 less g)
 ROWS_PER_FOOT = 5
@@ -88,7 +88,6 @@ class CentroidalQp:
         contact = np.ones((n, NUM_LEGS), dtype=bool)
         self._set_bounds(np.zeros(n * NS), contact)
         self._x_ref = np.zeros((n, NS))
-        self._steps = np.arange(n, dtype=float)
         self._osqp.setup(P, self._q, A, self._l, self._u, **settings)
         self._time_limit = None
 

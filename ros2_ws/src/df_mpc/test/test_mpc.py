@@ -4,8 +4,6 @@ import numpy as np
 import pytest
 
 from df_common.gait import make_gait
-from df_common.rotations import rpy_to_quat
-from df_common.types import RobotState
 from df_mpc.closed_loop import SimplePlanner
 from df_mpc.mpc import CentroidalMpc, MpcInputError, MpcSolveError
 from df_mpc.parameters import MpcParameters
@@ -149,3 +147,16 @@ def test_a_failed_first_solve_raises_rather_than_guessing_forces(body, standing_
     state, plan, _, _ = standing_problem()
     with pytest.raises(MpcSolveError, match="no previous solution"):
         mpc.solve(state, plan)
+
+
+def test_a_plan_longer_than_the_horizon_is_read_for_its_first_steps(body, standing_problem):
+    """df_planner's plans cover 16 steps; an MPC of 15 uses the first 15, exactly."""
+    state, long_plan, _, _ = standing_problem(gait=make_gait("walk", 0.75, 0.15), speed=0.4, horizon=16)
+    short_plan = dataclasses.replace(long_plan, contact=long_plan.contact[:15],
+                                     body_reference=long_plan.body_reference[:15],
+                                     foot_positions=long_plan.foot_positions[:15])
+    a = CentroidalMpc(MpcParameters(**NO_LIMIT), body).solve(state, long_plan)
+    b = CentroidalMpc(MpcParameters(**NO_LIMIT), body).solve(state, short_plan)
+    np.testing.assert_array_equal(a.forces, b.forces)
+    with pytest.raises(MpcInputError, match="plan covers 15 steps, the MPC horizon is 16"):
+        CentroidalMpc(MpcParameters(horizon=16), body).solve(state, short_plan)

@@ -70,7 +70,9 @@ def test_mpc_node_answers_each_mpc_tick_and_refuses_bad_plans(tmp_path, body, st
     try:
         with ManagedProcess(mpc_argv(), env=loopback_env(domain_id=domain), log_dir=tmp_path) as proc:
             assert spin_until(lambda: pub_js.get_subscription_count() > 0 and pub_plan.get_subscription_count() > 0
-                              and pub_odom.get_subscription_count() > 0, 40), proc.output()
+                              and pub_odom.get_subscription_count() > 0 and pub_fc.get_subscription_count() > 0
+                              and node.count_publishers("/mpc/forces") > 0, 40), proc.output()
+            spin_until(lambda: False, 0.5)      # both ends of every match settled (reliable, volatile)
             # One solution per MPC tick (every 4th state), stamped with it, carrying the weight.
             for k in range(0, 13):
                 send(k)
@@ -140,10 +142,12 @@ def test_mpc_node_on_sim_time_refuses_a_state_older_than_the_clock(tmp_path, sta
         return wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.005), predicate())[1], timeout)
 
     def tick(clock_t, k):
-        pub_clock.publish(Clock(clock=conv.time_to_msg(clock_t)))
-        spin_until(lambda: False, 0.05)
+        for _ in range(10):                     # /clock is best effort: say it a few times
+            pub_clock.publish(Clock(clock=conv.time_to_msg(clock_t)))
+            spin_until(lambda: False, 0.03)
         state, plan, _, _ = standing_problem(t=k * TICK)
         pub_plan.publish(conv.plan_to_msg(plan))
+        spin_until(lambda: False, 0.05)
         pub_odom.publish(conv.odom_msg(state))
         pub_js.publish(conv.joint_state_msg(state))
         spin_until(lambda: False, 0.05)

@@ -1,0 +1,261 @@
+"""df_campaign: the paper's table and the width/duty-factor sweep, as batches of beam trials, with
+results written as markdown tables beside the paper's numbers and as PNG plots under docs/results/.
+
+  df_campaign paper [--ros] [--trials 5] [--jobs 2]    beam 0.15 m; trot 0.5, trot 0.75, walk 0.75;
+                                                       0.3, 0.4, 0.5 m/s; 5 seeded trials each
+  df_campaign sweep [--trials 3] [--push-force 25]     widths 0.10-0.30 m x duty factors of both gaits,
+                                                       sustained lateral pushes (the gait separator)
+
+Each trial's start is perturbed by its seed (lateral offset and yaw, as a person placing the robot
+would), so the seeded trials of one cell differ; pushes are seeded too."""
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from df_bringup.trial_config import TrialConfig
+
+# The paper's hardware table: successes out of 5 (Go2 on a 0.15 m beam).
+PAPER_TABLE = {("trot", 0.5): {0.3: 4, 0.4: 4, 0.5: 4},
+               ("trot", 0.75): {0.3: 5, 0.4: 5, 0.5: 5},
+               ("walk", 0.75): {0.3: 5, 0.4: 5, 0.5: 5}}
+PAPER_GAITS = (("trot", 0.5), ("trot", 0.75), ("walk", 0.75))
+PAPER_SPEEDS = (0.3, 0.4, 0.5)
+SWEEP_WIDTHS = (0.10, 0.15, 0.20, 0.25, 0.30)
+SWEEP_GAITS = (("trot", 0.5), ("trot", 0.6), ("trot", 0.75), ("walk", 0.75), ("walk", 0.82), ("walk", 0.9))
+
+
+def start_perturbation(seed: int, lateral: float = 0.01, yaw: float = 0.03):
+    """The seeded start offsets of trial `seed`: uniform within +-lateral [m] and +-yaw [rad]."""
+    rng = np.random.default_rng(10_000 + seed)
+    return float(rng.uniform(-lateral, lateral)), float(rng.uniform(-yaw, yaw))
+
+
+@dataclass
+class Cell:
+    gait: str
+    duty_factor: float
+    speed: float
+    width: float
+    results: list = field(default_factory=list)
+
+    @property
+    def successes(self) -> int:
+        return sum(bool(r.get("success")) for r in self.results)
+
+
+def trial_configs(kind: str, trials: int, push_force: float, speed: float, maps_dir: Path):
+    out = []
+    if kind == "paper":
+        cells = [(g, d, v, 0.15) for g, d in PAPER_GAITS for v in PAPER_SPEEDS]
+    else:
+        cells = [(g, d, speed, w) for w in SWEEP_WIDTHS for g, d in SWEEP_GAITS]
+    for g, d, v, w in cells:
+        for seed in range(trials):
+            lat, yaw = start_perturbation(seed)
+            out.append(TrialConfig(map=str(maps_dir / f"beam_{w:.2f}.yaml"), gait=g, duty_factor=d, speed=v,
+                                   seed=seed, lateral_offset=lat, yaw_offset=yaw,
+                                   push_force=push_force if kind == "sweep" else 0.0))
+    return out
+
+
+def _run_one(args):
+    cfg, ros = args
+    if ros:
+        from df_bringup.trial import run_ros_trial
+        result = run_ros_trial(cfg, log=lambda s: None)
+    else:
+        from df_bringup.fast_loop import run_fast_trial
+        result, _ = run_fast_trial(cfg)
+        result["path"] = "fast"
+    result.update(gait=cfg.gait, duty_factor=cfg.duty_factor, speed=cfg.speed, seed=cfg.seed,
+                  beam_width=cfg.terrain().beam_width, push_force=cfg.push_force,
+                  lateral_offset=cfg.lateral_offset, yaw_offset=cfg.yaw_offset)
+    return result
+
+
+class ProgressBar:
+    def __init__(self, total: int, stream=sys.stderr):
+        self.total, self.done, self.ok, self.t0, self.stream = total, 0, 0, time.monotonic(), stream
+
+    def update(self, success: bool):
+        self.done += 1
+        self.ok += bool(success)
+        frac = self.done / self.total
+        elapsed = time.monotonic() - self.t0
+        eta = elapsed / frac - elapsed if frac > 0 else 0
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} trials, {self.ok} crossed, "
+                          f"{elapsed:5.0f} s elapsed, ~{eta:4.0f} s left")
+        self.stream.flush()
+        if self.done == self.total:
+            self.stream.write("\n")
+
+
+def run_campaign(configs, ros: bool, jobs: int):
+    bar = ProgressBar(len(configs))
+    results = []
+    if jobs <= 1:
+        for cfg in configs:
+            r = _run_one((cfg, ros))
+            results.append(r)
+            bar.update(r.get("success"))
+        return results
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_run_one, (cfg, ros)) for cfg in configs]
+        for f in as_completed(futures):
+            r = f.result()
+            results.append(r)
+            bar.update(r.get("success"))
+    return results
+
+
+def group(results):
+    cells = {}
+    for r in results:
+        key = (r["gait"], r["duty_factor"], r["speed"], round(r["beam_width"], 3))
+        cells.setdefault(key, Cell(*key)).results.append(r)
+    return cells
+
+
+def paper_markdown(results, command: str, wall_s: float) -> str:
+    cells = group(results)
+    lines = ["# The paper's table in simulation", "",
+             f"Command: `{command}`", "",
+             f"Ran {len(results)} trials in {wall_s / 60:.1f} min wall on this machine "
+             f"(path: {results[0].get('path', '?') if results else '?'}).", "",
+             "Successes out of the trials run per cell (sim) beside the paper's Go2 hardware (out of 5), "
+             "beam 0.15 m, no pushes; each seeded trial starts with a small random lateral and yaw offset.", "",
+             "| gait | duty factor | speed [m/s] | sim | paper | mean distance [m] | min foothold margin [m] | fall reasons |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for g, d in PAPER_GAITS:
+        for v in PAPER_SPEEDS:
+            c = cells.get((g, d, v, 0.15))
+            if c is None:
+                continue
+            n = len(c.results)
+            dist = np.mean([r["distance_m"] for r in c.results])
+            margins = [r["foothold_margin_min_m"] for r in c.results if r.get("foothold_margin_min_m") is not None]
+            reasons = sorted({r["reason"] for r in c.results if r["reason"]})
+            lines.append(f"| {g} | {d} | {v} | {c.successes}/{n} | {PAPER_TABLE[(g, d)][v]}/5 | {dist:.2f} | "
+                         f"{min(margins) if margins else float('nan'):.3f} | {'; '.join(reasons) or '-'} |")
+    return "\n".join(lines) + "\n"
+
+
+def sweep_markdown(results, command: str, wall_s: float, push_force: float) -> str:
+    cells = group(results)
+    widths = sorted({k[3] for k in cells})
+    gaits = sorted({(k[0], k[1]) for k in cells}, key=lambda gd: (gd[1], gd[0]))
+    head = "| gait | duty factor | " + " | ".join(f"{w:.2f} m" for w in widths) + " |"
+    lines = ["# Success against duty factor and beam width, with sustained lateral pushes", "",
+             f"Command: `{command}`", "",
+             f"{len(results)} trials in {wall_s / 60:.1f} min wall; pushes: lateral, up to {push_force:g} N, "
+             "each held 0.1-0.4 s, envelope ramping up over the first seconds (df_sim disturbances).", "",
+             head, "| --- | --- | " + " | ".join("---" for _ in widths) + " |"]
+    for g, d in gaits:
+        row = []
+        for w in widths:
+            c = [c for k, c in cells.items() if k[0] == g and k[1] == d and k[3] == w]
+            row.append(f"{c[0].successes}/{len(c[0].results)}" if c else "-")
+        lines.append(f"| {g} | {d} | " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_success(results, path: Path, title: str):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cells = group(results)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for w in sorted({k[3] for k in cells}):
+        pts = sorted((k[1], k[0], c.successes / len(c.results)) for k, c in cells.items() if k[3] == w)
+        ax.plot([p[0] for p in pts], [p[2] for p in pts], "o-", label=f"beam {w:.2f} m")
+        for d, g, s in pts:
+            ax.annotate(g[0], (d, s), textcoords="offset points", xytext=(3, 3), fontsize=7)
+    ax.set_xlabel("duty factor (t = trot, w = walk)")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_trajectories(traces, terrain, path: Path, title: str):
+    """Top view of base paths and touchdowns over the beam: crossing(s) and fall(s)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    for b in terrain.boxes:
+        ax.add_patch(plt.Rectangle((b.x_min, b.y_min), b.length, b.width, color="0.85" if b.kind != "beam" else "tan"))
+    for label, trace, color in traces:
+        ax.plot(trace.base_position[:, 0], trace.base_position[:, 1], color=color, lw=1.5, label=f"base: {label}")
+        if trace.touchdowns:
+            td = np.array([p for _, _, p in trace.touchdowns])
+            ax.plot(td[:, 0], td[:, 1], ".", color=color, ms=3)
+        if trace.fallen:
+            k = min(np.searchsorted(trace.t, trace.fall_time), len(trace.t) - 1)
+            ax.plot(*trace.base_position[k, :2], "x", color=color, ms=10, mew=2)
+    ax.set_xlim(-0.8, terrain.goal_x + 0.3)
+    ax.set_ylim(-0.3, 0.3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (along the beam)")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="df_campaign", description=__doc__.split("\n\n")[0])
+    ap.add_argument("kind", choices=("paper", "sweep"))
+    ap.add_argument("--trials", type=int, default=None, help="seeded trials per cell (paper 5, sweep 3)")
+    ap.add_argument("--ros", action="store_true", help="run every trial through the ROS nodes (records bags)")
+    ap.add_argument("--jobs", type=int, default=None, help="trials at once (fast path; default 2)")
+    ap.add_argument("--push-force", type=float, default=25.0, help="sweep: largest lateral push [N]")
+    ap.add_argument("--speed", type=float, default=0.4, help="sweep: forward speed [m/s]")
+    ap.add_argument("--out", default=None, help="results folder (default <root>/docs/results)")
+    a = ap.parse_args(argv)
+    root = Path(os.environ.get("DF_ROOT", Path.cwd()))
+    out = Path(a.out) if a.out else root / "docs" / "results"
+    out.mkdir(parents=True, exist_ok=True)
+    trials = a.trials or (5 if a.kind == "paper" else 3)
+    jobs = a.jobs or (1 if a.ros else 2)
+    configs = trial_configs(a.kind, trials, a.push_force, a.speed, root / "maps")
+    command = "df_campaign " + " ".join(argv if argv is not None else sys.argv[1:])
+    t0 = time.monotonic()
+    results = run_campaign(configs, a.ros, jobs)
+    wall = time.monotonic() - t0
+    stem = f"{a.kind}{'_ros' if a.ros else ''}"
+    (out / f"{stem}_trials.jsonl").write_text("".join(json.dumps(r, default=float) + "\n" for r in results))
+    if a.kind == "paper":
+        md = paper_markdown(results, command, wall)
+        plot_success(results, out / f"{stem}_success.png", "Paper table in sim: success rate vs duty factor (0.15 m)")
+    else:
+        md = sweep_markdown(results, command, wall, a.push_force)
+        plot_success(results, out / f"{stem}_success.png",
+                     f"Success vs duty factor per beam width, lateral pushes up to {a.push_force:g} N")
+    (out / f"{stem}.md").write_text(md)
+    print(md)
+    print(f"wrote {out / (stem + '.md')}, {out / (stem + '_success.png')}, {out / (stem + '_trials.jsonl')} "
+          f"in {wall / 60:.1f} min", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
