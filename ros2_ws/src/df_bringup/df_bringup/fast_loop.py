@@ -10,7 +10,7 @@ import numpy as np
 
 from df_bringup.scoring import TrialTrace, score_trial
 from df_bringup.scripted_teleop import TwistSchedule
-from df_bringup.trial_config import (TrialConfig, build_dataclass, loop_timing, node_parameters,
+from df_bringup.trial_config import (TrialConfig, build_dataclass, loop_timing, mpc_overrides, node_parameters,
                                      planner_overrides, sim_overrides)
 
 
@@ -34,7 +34,8 @@ class LockstepTrial:
                                                                **sim_overrides(cfg)))
         self.planner = FootstepPlanner(self.terrain, build_dataclass(
             PlannerParameters, node_parameters("df_planner"), **planner_overrides(cfg)))
-        self.mpc = CentroidalMpc(build_dataclass(MpcParameters, node_parameters("df_mpc")), body_model_from_urdf())
+        self.mpc = CentroidalMpc(build_dataclass(MpcParameters, node_parameters("df_mpc"), **mpc_overrides(cfg)),
+                                 body_model_from_urdf())
         self.driver = LegController(build_dataclass(DriverParameters, node_parameters("df_driver")))
         self.kinematics = LegKinematics()
         self.teleop = TwistSchedule(cfg.speed, 0.0, 0.0, cfg.twist_start, cfg.twist_ramp)

@@ -14,7 +14,7 @@ from datetime import datetime
 from pathlib import Path
 
 from df_bringup.process_group import NodeSpec, ProcessGroup
-from df_bringup.trial_config import TrialConfig, share_config, sim_overrides, planner_overrides
+from df_bringup.trial_config import TrialConfig, mpc_overrides, planner_overrides, share_config, sim_overrides
 from df_common.process_testing import loopback_env
 from df_common.terrain import resolve_map_path
 
@@ -76,7 +76,7 @@ def node_specs(cfg: TrialConfig, bag_dir: Path, metadata: dict):
         "planner_node": NodeSpec("df_planner", "planner_node", params_files=[share_config("df_planner", "df_planner.yaml")],
                                  parameters=dict(common, map=map_path, **planner_overrides(cfg))),
         "mpc_node": NodeSpec("df_mpc", "mpc_node", params_files=[share_config("df_mpc", "df_mpc.yaml")],
-                             parameters=dict(common, synchronous=True)),
+                             parameters=dict(common, **mpc_overrides(cfg))),
         "driver_node": NodeSpec("df_driver", "driver_node", params_files=[share_config("df_driver", "df_driver.yaml")],
                                 parameters=dict(common, synchronous=True)),
         "scripted_teleop": NodeSpec("df_bringup", "scripted_teleop",

@@ -138,3 +138,9 @@ def sim_overrides(cfg: TrialConfig) -> dict:
 
 def planner_overrides(cfg: TrialConfig) -> dict:
     return {"gait": cfg.gait, "duty_factor": float(cfg.duty_factor), "swing_time": float(cfg.swing_time)}
+
+
+def mpc_overrides(cfg: TrialConfig) -> dict:
+    """In a trial the wall clock must not change the outcome (synchronous sim, or the fast path on
+    a loaded machine): the MPC's wall-time budget is lifted and its iteration limit bounds a solve."""
+    return {"max_solve_ms": 1000.0}

@@ -15,6 +15,7 @@ import argparse
 import gc
 import json
 import sys
+import time
 from collections import Counter
 
 import numpy as np
@@ -46,11 +47,29 @@ def random_pushes(rng, duration, t0=0.5):
     return pushes
 
 
-def record_problems(params: MpcParameters, body, iterations: int, rate_hz: float, seed: int):
+class CpuTimedMpc:
+    """The MPC with each solve's CPU time (this thread's) recorded: a figure that the other jobs
+    on a shared machine do not inflate, beside the wall-clock total_time_ms."""
+
+    def __init__(self, mpc: CentroidalMpc):
+        self.mpc = mpc
+        self.cpu_ms = []
+
+    def solve(self, state, plan):
+        t0 = time.thread_time()
+        sol = self.mpc.solve(state, plan)
+        self.cpu_ms.append((time.thread_time() - t0) * 1e3)
+        return sol
+
+    def __getattr__(self, name):
+        return getattr(self.mpc, name)
+
+
+def record_problems(params: MpcParameters, body, iterations: int, rate_hz: float, seed: int, cpu_ms=None):
     """Run the closed loop; return the MPC problems it posed and the solutions it got."""
     rng = np.random.default_rng(seed)
     problems, solutions, falls = [], [], 0
-    mpc = CentroidalMpc(params, body)
+    mpc = CpuTimedMpc(CentroidalMpc(params, body))
     per_gait = iterations // len(GAITS)
     for name, duty in GAITS:
         gait = make_gait(name, duty, SWING_TIME)
@@ -75,6 +94,8 @@ def record_problems(params: MpcParameters, body, iterations: int, rate_hz: float
                 if abs(sim.rpy[0]) > 0.6 or abs(sim.rpy[1]) > 0.6 or abs(sim.base_position[2] - planner.height) > 0.12:
                     falls += 1       # toppled by a push: start that gait again
                     break
+    if cpu_ms is not None:
+        cpu_ms.extend(mpc.cpu_ms)
     return problems, solutions, mpc.fallback_count, falls
 
 
@@ -100,7 +121,8 @@ def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 125.0, s
     body = body if body is not None else body_model_from_urdf()
     params = MpcParameters(**{**dict(horizon=horizon), **(overrides or {})})
     gc.collect()
-    problems, solutions, fallbacks, falls = record_problems(params, body, iterations, rate_hz, seed)
+    cpu_ms = []
+    problems, solutions, fallbacks, falls = record_problems(params, body, iterations, rate_hz, seed, cpu_ms)
     tight, _ = replay(MpcParameters(**{**params.__dict__, **TIGHT}), body, problems)
     probe = CentroidalMpc(params, body)
     errors, active, active_u0 = [], 0, 0
@@ -113,6 +135,7 @@ def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 125.0, s
         "horizon": horizon,
         "total_ms": _percentiles([s.total_time_ms for s in solutions]),
         "solve_ms": _percentiles([s.solve_time_ms for s in solutions]),
+        "total_cpu_ms": _percentiles(cpu_ms),
         "u0_error_N": {"p50": float(np.percentile(errors, 50)), "p99": float(np.percentile(errors, 99)),
                        "max": float(np.max(errors))},
         "active_fraction": active / len(problems),
@@ -128,14 +151,16 @@ def bench_horizon(horizon: int, iterations: int = 600, rate_hz: float = 125.0, s
     }
 
 
-def replay(params: MpcParameters, body, problems):
+def replay(params: MpcParameters, body, problems, cpu_ms=None):
     """Solve a recorded sequence of problems in order with a fresh MPC (warm starts as in use)."""
-    mpc = CentroidalMpc(params, body)
+    mpc = CpuTimedMpc(CentroidalMpc(params, body))
     out = []
     for state, plan in problems:
         if state.t == 0.0:
             mpc.reset()
         out.append(mpc.solve(state, plan))
+    if cpu_ms is not None:
+        cpu_ms.extend(mpc.cpu_ms)
     return out, mpc.fallback_count
 
 
@@ -153,11 +178,12 @@ def tolerance_study(horizon: int = 16, iterations: int = 600, rate_hz: float = 1
     rows = []
     for cand in candidates:
         params = MpcParameters(**{**base.__dict__, "max_solve_ms": 1000.0, **cand})
-        sols, fallbacks = replay(params, body, problems)
+        cpu = []
+        sols, fallbacks = replay(params, body, problems, cpu)
         err = np.max(np.linalg.norm(np.array([s.forces[0] for s in sols]) - reference, axis=2), axis=1)
         rows.append({"settings": cand, "iterations": _percentiles([s.iterations for s in sols]),
                      "solve_ms": _percentiles([s.solve_time_ms for s in sols]),
-                     "total_ms": _percentiles([s.total_time_ms for s in sols]),
+                     "total_ms": _percentiles([s.total_time_ms for s in sols]), "total_cpu_ms": _percentiles(cpu),
                      "u0_error_N": _percentiles(err), "fallbacks": fallbacks})
     return rows
 
@@ -174,11 +200,15 @@ def _parse_overrides(items):
     return out
 
 
+HEADER = ("  N  runs | total ms p50    p95    p99    max | cpu ms p99 | solve ms p50   p99 | iters p50 p99 |"
+          " u0 err N p99    max | active | fallbacks")
+
+
 def _row(r):
-    t, s, e = r["total_ms"], r["solve_ms"], r["u0_error_N"]
-    return (f"{r['horizon']:>3} {r['problems']:>5}  {t['p50']:6.2f} {t['p95']:6.2f} {t['p99']:6.2f} {t['max']:6.2f}"
-            f"  {s['p50']:6.2f} {s['p99']:6.2f}  {r['iterations']['p50']:5.0f} {r['iterations']['p99']:5.0f}"
-            f"  {e['p99']:6.3f} {e['max']:6.3f}  {r['active_fraction']:5.2f} {r['fallbacks']:4d}")
+    t, s, e, it = r["total_ms"], r["solve_ms"], r["u0_error_N"], r["iterations"]
+    return (f"{r['horizon']:>3} {r['problems']:>5} |    {t['p50']:6.2f} {t['p95']:6.2f} {t['p99']:6.2f} {t['max']:6.2f} |"
+            f"     {r['total_cpu_ms']['p99']:6.2f} |      {s['p50']:6.2f} {s['p99']:5.2f} |    {it['p50']:5.0f} {it['p99']:3.0f} |"
+            f"        {e['p99']:6.3f} {e['max']:6.3f} |   {r['active_fraction']:4.2f} | {r['fallbacks']:9d}")
 
 
 def main(argv=None):
@@ -198,10 +228,10 @@ def main(argv=None):
             if args.json:
                 print(json.dumps(row))
             else:
-                it, t, e = row["iterations"], row["total_ms"], row["u0_error_N"]
-                print(f"{json.dumps(row['settings'])}: iterations p50 {it['p50']:.0f} p99 {it['p99']:.0f}  "
-                      f"total ms p50 {t['p50']:.2f} p99 {t['p99']:.2f}  u0 error N p50 {e['p50']:.3f} "
-                      f"p99 {e['p99']:.3f} max {e['max']:.3f}")
+                it, t, c, e = row["iterations"], row["total_ms"], row["total_cpu_ms"], row["u0_error_N"]
+                print(f"{json.dumps(row['settings'])}: iterations p50 {it['p50']:.0f} p99 {it['p99']:.0f} | "
+                      f"total ms p50 {t['p50']:.2f} p99 {t['p99']:.2f} | cpu ms p99 {c['p99']:.2f} | "
+                      f"u0 error N p50 {e['p50']:.3f} p99 {e['p99']:.3f} max {e['max']:.3f}")
             sys.stdout.flush()
         return
     overrides = _parse_overrides(args.set)
@@ -212,8 +242,7 @@ def main(argv=None):
     horizons = [args.horizon] if args.horizon else [10, 16, 20]
     body = body_model_from_urdf()
     if not args.json:
-        print("  N  runs   total ms: p50    p95    p99    max   solve: p50    p99  iters: p50  p99"
-              "  u0 err N: p99   max  active fallbacks")
+        print(HEADER)
     for n in horizons:
         r = bench_horizon(n, args.iterations, args.rate, args.seed, overrides, body)
         print(json.dumps(r) if args.json else _row(r))

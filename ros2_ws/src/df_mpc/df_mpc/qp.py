@@ -3,7 +3,7 @@
 Variables z = [e_1 .. e_N, u~_0 .. u~_{N-1}]: the deviations e_k = x_k - r_k of the 12 body states
 after each step from their reference (the constant gravity state is not a variable: its column of Ad
 goes to the constant side) and the forces scaled by the robot's weight, u~ = f / (m g). So a
-tolerance of 1e-3 means 1 mm, 1 mrad, 1 mrad/s, 1 mm/s or 0.16 N alike, q is zero, and nothing in
+tolerance of 1e-4 means 0.1 mm, 0.1 mrad, 0.1 mrad/s, 0.1 mm/s or 0.016 N alike, q is zero, and nothing in
 the QP grows with the distance walked (OSQP's relative tolerances would otherwise loosen with |x|).
 
     minimize    sum_k e_k^T Q e_k + w_f (m g)^2 |u~_k|^2
@@ -22,7 +22,8 @@ swing; only their bounds change with the contact schedule:
     fz              [f_min, f_max]   [0, 0]
 Each step writes the per-step blocks of Ad_k and Bd_k (CentroidalModel.blocks: the yaw rotation
 and the lever-arm terms; the rest of Ad, Bd is constant) into A's CSC data array through index maps
-built at set-up (three numpy scatters), q from the reference, l/u from x_0 and the contacts.
+built at set-up (three numpy scatters), and l/u from x_0, the reference and the contacts; P and
+q (zero) never change. docs/mpc.md has the measurements behind the choices.
 """
 
 from dataclasses import dataclass
@@ -218,7 +219,3 @@ class CentroidalQp:
         A = sp.csc_matrix((self._a_data.copy(), self._a_indices, self._a_indptr),
                           shape=(self.n_rows, self.n_z))
         return self._P.copy(), self._q.copy(), A, self._l.copy(), self._u.copy()
-
-    def constraint_rows(self):
-        """Row ranges: dynamics rows [0, n_dyn), then 5 rows per (step, foot)."""
-        return self.n_dyn, ROWS_PER_FOOT
