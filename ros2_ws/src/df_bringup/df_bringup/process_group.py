@@ -76,7 +76,7 @@ class ProcessGroup:
                 return name, rc
         return None
 
-    def stop_all(self, timeout: float = 10.0) -> dict:
+    def stop_all(self, timeout: float = 30.0) -> dict:
         codes = {}
         for _, p in self.procs:  # SIGINT everyone first so they shut down in parallel
             if p.alive():

@@ -69,7 +69,8 @@ def default_bag_dir(cfg: TrialConfig) -> Path:
 def node_specs(cfg: TrialConfig, bag_dir: Path, metadata: dict):
     map_path = str(resolve_map_path(cfg.map).resolve())
     common = {"use_sim_time": True}
-    sim_params = dict(common, map=map_path, synchronous=True, **sim_overrides(cfg))
+    # The sim holds t = 0 until planner, MPC, driver and recorder all listen to its state.
+    sim_params = dict(common, map=map_path, synchronous=True, start_subscribers=4, **sim_overrides(cfg))
     return {
         "recorder_node": NodeSpec("df_bringup", "recorder_node", params_files=[share_config("df_bringup", "df_bringup.yaml")],
                                   parameters=dict(common, bag_dir=str(bag_dir), trial_metadata=json.dumps(metadata))),
@@ -113,6 +114,11 @@ class StatusWatcher:
 
         rclpy.spin_once(self.node, timeout_sec=seconds)
 
+    def graph_ready(self, expected) -> bool:
+        """Every topic has at least the (publishers, subscribers) expected, as seen from here."""
+        return all(self.node.count_publishers(t) >= p and self.node.count_subscribers(t) >= n
+                   for t, (p, n) in expected.items())
+
     def done(self, limit: float) -> bool:
         s = self.last
         return s is not None and (s.fallen or s.base_x >= self.goal_x or self.sim_time() >= limit)
@@ -146,6 +152,14 @@ def run_ros_trial(cfg: TrialConfig, bag_dir: Path = None, log=print, wall_timeou
             proc = group.start(specs[name])
             if not proc.wait_for_output("parameters:", timeout=60):
                 raise TrialError(f"{name} did not start:\n{proc.output()[-2000:]}")
+        # Plans and forces must reach their consumers from the first tick on.
+        expected = {"/plan": (1, 3), "/mpc/forces": (1, 2), "/cmd_vel": (1, 2)}
+        deadline = time.monotonic() + 30
+        while not watcher.graph_ready(expected):
+            watcher.spin(0.05)
+            if time.monotonic() > deadline:
+                raise TrialError("the nodes did not discover each other within 30 s (DDS on loopback?)")
+        watcher.spin(0.5)
         group.start(specs["sim_node"])
         while not watcher.done(limit):
             watcher.spin(0.05)

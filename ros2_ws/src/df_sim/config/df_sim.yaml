@@ -6,6 +6,7 @@ sim_node:
     map: "maps/beam_0.15.yaml"      # terrain file (relative paths: from the working directory)
     synchronous: false              # step only on the leg command answering the last state
     sync_timeout: 1.0               # wall seconds to wait for that command before stepping on [s]
+    start_subscribers: 0            # synchronous: hold the start until each state topic has this many subscribers
     status_rate: 50.0               # /sim/status rate in sim time [Hz]
     diagnostics_period: 1.0         # /diagnostics period in wall time [s]
     viewer: false                   # MuJoCo passive viewer (needs a display)

@@ -103,6 +103,8 @@ class SimNodeParameters:
     map: str = "maps/beam_0.15.yaml"        # terrain file (relative paths: from the working directory)
     synchronous: bool = False               # step only on the leg command answering the last state
     sync_timeout: float = 1.0               # wall seconds to wait for that command before stepping on [s]
+    start_subscribers: int = 0              # synchronous: hold the start until /joint_states, /odom and
+                                            # /foot_contacts each have this many matched subscribers
     status_rate: float = 50.0               # /sim/status rate in sim time [Hz]
     diagnostics_period: float = 1.0         # /diagnostics period in wall time [s]
     viewer: bool = False                    # MuJoCo passive viewer (needs a display)
@@ -115,6 +117,9 @@ class SimNodeParameters:
         if not isinstance(self.map, str) or not self.map:
             raise ValueError("map must be the path of a maps/*.yaml terrain file")
         _positive(self, "sync_timeout", 1e-3, 600.0)
+        if isinstance(self.start_subscribers, bool) or not isinstance(self.start_subscribers, int) \
+                or not 0 <= self.start_subscribers <= 64:
+            raise ValueError(f"start_subscribers must be an integer in [0, 64], got {self.start_subscribers!r}")
         _positive(self, "status_rate", 0.1, 1000.0)
         _positive(self, "diagnostics_period", 0.01, 60.0)
         if self.record_video and not self.record_video.lower().endswith((".gif", ".mp4")):

@@ -301,6 +301,8 @@ class SimNode(Node):
     def _run_synchronous(self) -> None:
         while rclpy.ok():
             command = self._wait_for_answer()
+            if command is not None and self.sim.holding and not self._consumers_listening():
+                command = None      # a state consumer would miss the start: keep holding
             if command is not None:
                 self.sim.set_command(command)
                 if self._stalled:
@@ -332,6 +334,10 @@ class SimNode(Node):
                 self.sim.engage_watchdog()
             self.sim.step_control()
             self._after_tick()
+
+    def _consumers_listening(self) -> bool:
+        n = self.config.start_subscribers
+        return all(p.get_subscription_count() >= n for p in (self.pub_joints, self.pub_odom, self.pub_feet))
 
     def _wait_for_answer(self):
         """The command answering the last published state, or None after the timeout (one control
