@@ -5,13 +5,14 @@ results written as markdown tables beside the paper's numbers and as PNG plots u
                                                        0.3, 0.4, 0.5 m/s; 5 seeded trials each
   df_campaign sweep [--trials 3] [--push-force 25]     widths 0.10-0.30 m x duty factors of both gaits,
                                                        sustained lateral pushes (the gait separator)
+  df_campaign trajectories [--push-force 30]           a crossing (trot 0.75) and a fall (trot 0.5, lateral
+                                                       pushes): top view, height, roll -> trajectories.png
 
 Each trial's start is perturbed by its seed (lateral offset and yaw, as a person placing the robot
 would), so the seeded trials of one cell differ; pushes are seeded too."""
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -192,6 +193,55 @@ def plot_success(results, path: Path, title: str):
     plt.close(fig)
 
 
+def draw_top_view(ax, traces, terrain):
+    """Top view on `ax`: the map's boxes, each trace's base path (touchdowns as dots, a fall as x),
+    and where a trace holds pushes, an arrow at each push's onset (0.5 cm per N)."""
+    import matplotlib.pyplot as plt
+
+    for b in terrain.boxes:
+        ax.add_patch(plt.Rectangle((b.x_min, b.y_min), b.length, b.width, color="0.85" if b.kind != "beam" else "tan"))
+    y_lim = 0.3
+    for label, trace, color in traces:
+        xy = trace.base_position[:, :2]
+        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.5, label=f"base: {label}")
+        y_lim = max(y_lim, float(np.abs(xy[:, 1]).max()) + 0.05) if len(xy) else y_lim
+        if trace.touchdowns:
+            td = np.array([p for _, _, p in trace.touchdowns])
+            ax.plot(td[:, 0], td[:, 1], ".", color=color, ms=3)
+        k = push_onsets(trace)
+        if k.size:      # arrows ending at the base, along the push (its peak over the push)
+            f = np.array([push_peak(trace, i) for i in k]) * 0.005
+            ax.quiver(xy[k, 0], xy[k, 1] - f, np.zeros_like(f), f, angles="xy", scale_units="xy", scale=1.0,
+                      color=color, width=0.003, alpha=0.8)
+        if trace.fallen:
+            k = min(np.searchsorted(trace.t, trace.fall_time), len(trace.t) - 1)
+            ax.plot(*trace.base_position[k, :2], "x", color=color, ms=10, mew=2)
+    ax.set_xlim(-0.8, terrain.goal_x + 0.3)
+    ax.set_ylim(-y_lim, y_lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (along the beam)")
+    ax.set_ylabel("y [m]")
+
+
+def push_onsets(trace, threshold: float = 1.0):
+    """Sample indices where a push begins: the force on the trunk jumps by more than `threshold`
+    N to a push of more than `threshold` N (the pushes follow one another without a gap)."""
+    if len(trace.push_force) != len(trace.t) or not len(trace.t):
+        return np.zeros(0, dtype=int)
+    f = trace.push_force
+    jump = np.linalg.norm(np.diff(f, axis=0, prepend=np.zeros((1, 3))), axis=1) > threshold
+    return np.flatnonzero(jump & (np.linalg.norm(f, axis=1) > threshold))
+
+
+def push_peak(trace, start: int, threshold: float = 1.0) -> float:
+    """The lateral force of the push that begins at sample `start`, at its largest magnitude [N]."""
+    later = push_onsets(trace, threshold)
+    later = later[later > start]
+    end = int(later[0]) if later.size else len(trace.t)
+    fy = trace.push_force[start:end, 1]
+    return float(fy[np.argmax(np.abs(fy))])
+
+
 def plot_trajectories(traces, terrain, path: Path, title: str):
     """Top view of base paths and touchdowns over the beam: crossing(s) and fall(s)."""
     import matplotlib
@@ -199,21 +249,7 @@ def plot_trajectories(traces, terrain, path: Path, title: str):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9, 3.2))
-    for b in terrain.boxes:
-        ax.add_patch(plt.Rectangle((b.x_min, b.y_min), b.length, b.width, color="0.85" if b.kind != "beam" else "tan"))
-    for label, trace, color in traces:
-        ax.plot(trace.base_position[:, 0], trace.base_position[:, 1], color=color, lw=1.5, label=f"base: {label}")
-        if trace.touchdowns:
-            td = np.array([p for _, _, p in trace.touchdowns])
-            ax.plot(td[:, 0], td[:, 1], ".", color=color, ms=3)
-        if trace.fallen:
-            k = min(np.searchsorted(trace.t, trace.fall_time), len(trace.t) - 1)
-            ax.plot(*trace.base_position[k, :2], "x", color=color, ms=10, mew=2)
-    ax.set_xlim(-0.8, terrain.goal_x + 0.3)
-    ax.set_ylim(-0.3, 0.3)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m] (along the beam)")
-    ax.set_ylabel("y [m]")
+    draw_top_view(ax, traces, terrain)
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
@@ -221,23 +257,145 @@ def plot_trajectories(traces, terrain, path: Path, title: str):
     plt.close(fig)
 
 
+def plot_trajectory_panels(traces, terrain, path: Path, title: str, max_roll: float = None):
+    """The top view (first row) over the base height, roll and lateral push against time (second
+    row) of the same traces; a fall's time is marked x in each."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from df_common.rotations import quat_to_rpy
+
+    fig = plt.figure(figsize=(11, 6.6))
+    grid = fig.add_gridspec(2, 3, height_ratios=(1.0, 1.1))
+    top = fig.add_subplot(grid[0, :])
+    draw_top_view(top, traces, terrain)
+    fig.suptitle(title, fontsize=11)
+    top.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=1, frameon=False)
+    top.text(1.0, 1.03, "dots: measured touchdowns   x: fall\narrows: lateral pushes (0.5 cm per N)",
+             transform=top.transAxes, ha="right", va="bottom", fontsize=8, color="0.25")
+    axes = [fig.add_subplot(grid[1, i]) for i in range(3)]
+    for label, trace, color in traces:
+        t = trace.t
+        roll = (np.array([quat_to_rpy(q)[0] for q in trace.base_quaternion])
+                if len(trace.base_quaternion) == len(t) else np.full(len(t), np.nan))
+        push = trace.push_force[:, 1] if len(trace.push_force) == len(t) else np.zeros(len(t))
+        short = label.split(":")[0]
+        for ax, series in zip(axes, (trace.base_position[:, 2], roll, push)):
+            ax.plot(t, series, color=color, lw=1.0, label=short)
+            if trace.fallen:
+                k = min(np.searchsorted(t, trace.fall_time), len(t) - 1)
+                ax.plot(t[k], series[k], "x", color=color, ms=8, mew=2)
+    if max_roll:
+        limit = [axes[1].axhline(sign * max_roll, color="0.4", ls="--", lw=0.8) for sign in (1, -1)]
+        axes[1].legend(limit[:1], [f"fall limit \u00b1{max_roll:g} rad"], fontsize=7, loc="lower right")
+    for ax, ylabel, name in zip(axes, ("base height z [m]", "roll [rad]", "lateral push $F_y$ [N]"),
+                                ("base height", "base roll", "lateral push on the trunk (world y)")):
+        ax.set_xlabel("sim time [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(name, fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+CROSSING = dict(gait="trot", duty_factor=0.75, speed=0.4, seed=0)
+FALL = dict(gait="trot", duty_factor=0.5, speed=0.4)
+
+
+def trajectory_trials(maps_dir: Path, push_force: float, max_seeds: int, log=lambda s: None):
+    """(a) the crossing: trot d=0.75 at 0.4 m/s, seed 0, 0.15 m beam, no pushes; (b) the first seed
+    of trot d=0.5 at 0.4 m/s under sustained lateral pushes that falls (seeds 0..max_seeds-1; the
+    last one run if none falls). Fast path, one trial at a time. Returns [(cfg, result, trace)]."""
+    from df_bringup.fast_loop import run_fast_trial
+
+    beam = str(maps_dir / "beam_0.15.yaml")
+
+    def one(**kw):
+        lat, yaw = start_perturbation(kw["seed"])
+        cfg = TrialConfig(map=beam, lateral_offset=lat, yaw_offset=yaw, **kw)
+        result, trace = run_fast_trial(cfg)
+        result.update(path="fast", gait=cfg.gait, duty_factor=cfg.duty_factor, speed=cfg.speed, seed=cfg.seed,
+                      beam_width=cfg.terrain().beam_width, push_force=cfg.push_force,
+                      lateral_offset=round(lat, 5), yaw_offset=round(yaw, 5))
+        log(f"{cfg.gait} d={cfg.duty_factor} seed {cfg.seed} push {cfg.push_force:g} N: "
+            f"{'crossed' if result['success'] else result['reason']} ({result['wall_s']:.0f} s wall)")
+        return cfg, result, trace
+
+    out = [one(**CROSSING)]
+    for seed in range(max_seeds):
+        fall = one(seed=seed, push_force=push_force, **FALL)
+        if fall[2].fallen:
+            break
+    out.append(fall)
+    return out
+
+
+def trajectories_markdown(trials, command: str, png: str, seeds_tried: int, max_seeds: int) -> str:
+    (ca, ra, _), (cb, rb, tb) = trials
+    lines = ["# Two trials on the 0.15 m beam: a crossing and a fall", "",
+             f"Command: `{command}`", "",
+             f"Plot: [{png}]({png}) (top: base paths, measured touchdowns as dots, push onsets as arrows, "
+             "fall as x; bottom: base height, roll and lateral push against sim time).", "",
+             f"(a) crossing: {ca.gait} d={ca.duty_factor} at {ca.speed} m/s, seed {ca.seed}, no pushes: "
+             f"{'crossed' if ra['success'] else ra['reason']} in {ra['time_s']:.2f} s.", "",
+             f"(b) fall: {cb.gait} d={cb.duty_factor} at {cb.speed} m/s, sustained lateral pushes up to "
+             f"{cb.push_force:g} N (each held {cb.push_duration_min:g}-{cb.push_duration_max:g} s), seed {cb.seed} "
+             f"(seeds are tried from 0 up to {max_seeds - 1} until one falls; {seeds_tried} run): "
+             + (f"{rb['reason']} at {rb['time_s']:.2f} s after {rb['distance_m']:.2f} m." if tb.fallen
+                else f"no fall in seeds 0-{seeds_tried - 1}; the last shown ({rb['reason'] or 'crossed'})."), "",
+             "Both start with the campaign's seeded start offset (lateral, yaw) and run on the fast path.", "",
+             "## Scores (JSON)", "", "(a)", "", "```json", json.dumps(ra, indent=1, default=float), "```", "",
+             "(b)", "", "```json", json.dumps(rb, indent=1, default=float), "```", ""]
+    return "\n".join(lines)
+
+
+def run_trajectories(out: Path, maps_dir: Path, push_force: float, max_seeds: int, command: str) -> int:
+    from df_bringup.trial_config import node_parameters
+
+    t0 = time.monotonic()
+    trials = trajectory_trials(maps_dir, push_force, max_seeds, log=lambda s: print(s, file=sys.stderr))
+    (ca, ra, ta), (cb, rb, tb) = trials
+    terrain = ca.terrain()
+    traces = [(f"{c.gait} d={c.duty_factor} {c.speed} m/s seed {c.seed}"
+               + (f", lateral pushes <= {c.push_force:g} N" if c.push_force else "")
+               + f": {'crossed' if r['success'] else r['reason']}", t, color)
+              for (c, r, t), color in zip(trials, ("tab:blue", "tab:red"))]
+    png = out / "trajectories.png"
+    plot_trajectory_panels(traces, terrain, png, f"{terrain.name}: a crossing and a fall (fast path)",
+                           max_roll=float(node_parameters("df_sim").get("fall_max_roll", 0.0)) or None)
+    seeds_tried = cb.seed + 1
+    md = trajectories_markdown(trials, command, png.name, seeds_tried, max_seeds)
+    (out / "trajectories.md").write_text(md)
+    print(md)
+    print(f"wrote {png}, {out / 'trajectories.md'} in {(time.monotonic() - t0) / 60:.1f} min", file=sys.stderr)
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="df_campaign", description=__doc__.split("\n\n")[0])
-    ap.add_argument("kind", choices=("paper", "sweep"))
+    ap.add_argument("kind", choices=("paper", "sweep", "trajectories"))
     ap.add_argument("--trials", type=int, default=None, help="seeded trials per cell (paper 5, sweep 3)")
     ap.add_argument("--ros", action="store_true", help="run every trial through the ROS nodes (records bags)")
     ap.add_argument("--jobs", type=int, default=None, help="trials at once (fast path; default 2)")
-    ap.add_argument("--push-force", type=float, default=25.0, help="sweep: largest lateral push [N]")
+    ap.add_argument("--push-force", type=float, default=None,
+                    help="largest lateral push [N] (sweep: default 25; trajectories' fall: default 30)")
+    ap.add_argument("--max-seeds", type=int, default=8, help="trajectories: seeds tried for the fall")
     ap.add_argument("--speed", type=float, default=0.4, help="sweep: forward speed [m/s]")
     ap.add_argument("--out", default=None, help="results folder (default <root>/docs/results)")
     a = ap.parse_args(argv)
     root = Path(os.environ.get("DF_ROOT", Path.cwd()))
     out = Path(a.out) if a.out else root / "docs" / "results"
     out.mkdir(parents=True, exist_ok=True)
+    command = "df_campaign " + " ".join(argv if argv is not None else sys.argv[1:])
+    if a.kind == "trajectories":
+        return run_trajectories(out, root / "maps", 30.0 if a.push_force is None else a.push_force,
+                                max(1, a.max_seeds), command)
+    push_force = 25.0 if a.push_force is None else a.push_force
     trials = a.trials or (5 if a.kind == "paper" else 3)
     jobs = a.jobs or (1 if a.ros else 2)
-    configs = trial_configs(a.kind, trials, a.push_force, a.speed, root / "maps")
-    command = "df_campaign " + " ".join(argv if argv is not None else sys.argv[1:])
+    configs = trial_configs(a.kind, trials, push_force, a.speed, root / "maps")
     t0 = time.monotonic()
     results = run_campaign(configs, a.ros, jobs)
     wall = time.monotonic() - t0
@@ -247,9 +405,9 @@ def main(argv=None):
         md = paper_markdown(results, command, wall)
         plot_success(results, out / f"{stem}_success.png", "Paper table in sim: success rate vs duty factor (0.15 m)")
     else:
-        md = sweep_markdown(results, command, wall, a.push_force)
+        md = sweep_markdown(results, command, wall, push_force)
         plot_success(results, out / f"{stem}_success.png",
-                     f"Success vs duty factor per beam width, lateral pushes up to {a.push_force:g} N")
+                     f"Success vs duty factor per beam width, lateral pushes up to {push_force:g} N")
     (out / f"{stem}.md").write_text(md)
     print(md)
     print(f"wrote {out / (stem + '.md')}, {out / (stem + '_success.png')}, {out / (stem + '_trials.jsonl')} "

@@ -14,8 +14,17 @@ from df_bringup.trial_config import (TrialConfig, build_dataclass, loop_timing, 
                                      planner_overrides, sim_overrides)
 
 
+VIDEO_FPS = 20.0            # frames per second of sim time
+VIDEO_SIZE = (480, 270)     # width, height [px]: a 12 s crossing is a GIF of a few MB
+
+
 class LockstepTrial:
-    def __init__(self, cfg: TrialConfig):
+    def __init__(self, cfg: TrialConfig, video: str = None, video_fps: float = VIDEO_FPS,
+                 video_size=VIDEO_SIZE):
+        if video:
+            from df_sim import render
+
+            render.configure_headless_gl()     # before mujoco's first import in this process
         from df_driver.leg_controller import LegController
         from df_driver.parameters import DriverParameters
         from df_mpc.centroidal_model import body_model_from_urdf
@@ -39,6 +48,12 @@ class LockstepTrial:
         self.driver = LegController(build_dataclass(DriverParameters, node_parameters("df_driver")))
         self.kinematics = LegKinematics()
         self.teleop = TwistSchedule(cfg.speed, 0.0, 0.0, cfg.twist_start, cfg.twist_ramp)
+        self.recorder = None
+        if video:
+            # RenderUnavailable (no GL backend, no ffmpeg for .mp4) and ValueError (not .gif/.mp4)
+            # name what is missing; raised here, before the trial runs.
+            self.recorder = render.TrialRecorder(self.sim.model, video, fps=video_fps, width=int(video_size[0]),
+                                                 height=int(video_size[1]), track_body=self.sim.scene.base_body)
 
     def twist_at(self, t: float):
         """The teleop's twist as the planner sees it: updated every 1/teleop_rate_hz of sim time."""
@@ -46,10 +61,17 @@ class LockstepTrial:
         return self.teleop.at(math.floor(t / period + 1e-9) * period)
 
     def run(self, progress=None):
+        try:
+            return self._run(progress)
+        finally:
+            if self.recorder is not None:
+                self.recorder.close()
+
+    def _run(self, progress):
         sim, timing = self.sim, self.timing
         limit = self.cfg.time_limit()
         outputs = {}             # MPC tick time (ns) -> (plan, solution)
-        ts, pos = [], []
+        ts, pos, quat, push = [], [], [], []
         mpc_t, solve, total, cmd_t, ages = [], [], [], [], []
         touchdowns = []
         was_contact = None
@@ -60,6 +82,10 @@ class LockstepTrial:
             t = state.t
             ts.append(truth.t)
             pos.append(truth.position.copy())
+            quat.append(truth.quaternion.copy())
+            push.append(sim.status().push_force)
+            if self.recorder is not None:
+                self.recorder.maybe_capture(sim.data, truth.t)
             contact = truth.foot_contact
             if was_contact is not None and np.any(contact & ~was_contact):
                 feet = self.kinematics.foot_positions(truth.position, truth.quaternion, truth.joint_positions)
@@ -92,7 +118,8 @@ class LockstepTrial:
             if progress is not None and len(ts) % 250 == 0:
                 progress(truth.t, truth.position[0])
         status = sim.fall_status()
-        trace = TrialTrace(t=np.array(ts), base_position=np.array(pos), fallen=status.fallen,
+        trace = TrialTrace(t=np.array(ts), base_position=np.array(pos), base_quaternion=np.array(quat),
+                           push_force=np.array(push), fallen=status.fallen,
                            fall_reason=status.reason, fall_time=status.time if status.fallen else math.nan,
                            touchdowns=touchdowns, solve_ms=np.array(solve), total_ms=np.array(total),
                            fallbacks=self.mpc.fallback_count, mpc_times=np.array(mpc_t),
@@ -100,8 +127,12 @@ class LockstepTrial:
         result = score_trial(trace, self.terrain)
         result["wall_s"] = round(time.perf_counter() - wall0, 2)
         result["realtime_factor"] = round(float(ts[-1]) / max(result["wall_s"], 1e-9), 3)
+        if self.recorder is not None:
+            result["video"] = self.recorder.path
+            result["video_frames"] = self.recorder.frames_written
         return result, trace
 
 
-def run_fast_trial(cfg: TrialConfig, progress=None):
-    return LockstepTrial(cfg).run(progress)
+def run_fast_trial(cfg: TrialConfig, progress=None, video: str = None):
+    """One trial on the fast path: (score dict, TrialTrace). `video`: also render it to this .gif."""
+    return LockstepTrial(cfg, video=video).run(progress)

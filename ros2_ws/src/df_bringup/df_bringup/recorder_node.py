@@ -19,6 +19,7 @@ import signal
 from functools import partial
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 import rclpy.logging
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -70,9 +71,10 @@ def _take(sub):
 
 
 class StopGuard:
-    """SIGINT and SIGTERM stop the node with KeyboardInterrupt (run_node then calls close()), but
-    never inside `with guard:`, where a message is between its subscription and the file: there
-    the stop waits for the block's end. Later signals are ignored while the bag is closed."""
+    """SIGINT and SIGTERM stop the node with KeyboardInterrupt (run_node then calls close()), raised
+    only at a safe point: from `check()`, which a wall-clock timer calls, never inside an rclpy call
+    nor inside `with guard:`, where a message is between its subscription and the file. Later
+    signals are ignored while the bag is closed."""
 
     def __init__(self):
         self._depth = 0
@@ -81,25 +83,19 @@ class StopGuard:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
 
-    def _stop(self):
-        self._stopping = True
-        raise KeyboardInterrupt
-
     def _on_signal(self, signum, frame):
-        if self._stopping:
-            return
-        if self._depth:
-            self._pending = True
-        else:
-            self._stop()
+        self._pending = True
+
+    def check(self):
+        if self._pending and not self._depth and not self._stopping:
+            self._stopping = True
+            raise KeyboardInterrupt
 
     def __enter__(self):
         self._depth += 1
 
     def __exit__(self, *exc):
         self._depth -= 1
-        if not self._depth and self._pending and not self._stopping and exc[0] is None:
-            self._stop()
 
 
 class RecorderNode(Node):
@@ -135,8 +131,11 @@ class RecorderNode(Node):
                              else DurabilityPolicy.VOLATILE)
             self._subs.append(self._sub_node.create_subscription(
                 classes[s.name], s.name, partial(self._on_message, s.name), qos, raw=True))
+        # Wall-clock timers: taking messages and stopping must not wait for a sim clock that stopped.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if poll:
-            self.create_timer(self.params.poll_period, self._poll)
+            self.create_timer(self.params.poll_period, self._poll, clock=steady)
+        self.create_timer(0.02, self._guard.check, clock=steady)
         self.create_timer(self.params.status_period, self._report)
         # The bag last: nothing above can leave an unfinished file behind (messages wait for spin).
         bag_dir = resolve_bag_dir(self.params)

@@ -202,14 +202,30 @@ def main(argv=None):
     ap.add_argument("--fast", action="store_true", help="run the cores in one process (no DDS, no bag)")
     ap.add_argument("--json", action="store_true", help="print only the JSON line")
     ap.add_argument("--plot", default=None, help="write a top-view PNG of the base path and touchdowns here")
+    ap.add_argument("--video", default=None, metavar="PATH",
+                    help="with --fast: render the trial off screen to this .gif (480x270, 20 fps)")
     a = ap.parse_args(argv)
+    if a.video and not a.fast:
+        ap.error("--video needs --fast (through the ROS nodes, sim_node's record_video parameter records one)")
     log = (lambda s: print(s, file=sys.stderr)) if a.json else print
     try:
         cfg = config_from_args(a)
         if a.fast:
             from df_bringup.fast_loop import run_fast_trial
-            result, _ = run_fast_trial(cfg)
+            from df_sim.render import RenderUnavailable
+            try:
+                result, trace = run_fast_trial(cfg, video=a.video)
+            except RenderUnavailable as e:
+                raise TrialError(str(e)) from e
             result.update(path="fast", gait=cfg.gait, duty_factor=cfg.duty_factor, speed=cfg.speed, seed=cfg.seed)
+            if a.plot:
+                from df_bringup.campaign import plot_trajectories
+
+                terrain = cfg.terrain()
+                outcome = "crossed" if result["success"] else result["reason"]
+                plot_trajectories([(f"{cfg.gait} d={cfg.duty_factor} {cfg.speed} m/s: {outcome}", trace, "tab:blue")],
+                                  terrain, Path(a.plot), f"{terrain.name}: base path and touchdowns (fast path)")
+                result["plot"] = str(a.plot)
         else:
             result = run_ros_trial(cfg, a.bag, log=log, plot=a.plot)
     except (ValueError, TrialError, FileNotFoundError) as e:

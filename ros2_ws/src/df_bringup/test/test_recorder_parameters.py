@@ -26,7 +26,9 @@ def test_default_topics_are_the_stack_graph_with_latched_terrain():
     assert specs["/plan_markers"].type == "visualization_msgs/msg/MarkerArray"
     assert {n for n, s in specs.items() if s.durability == "transient_local"} == {"/terrain/map",
                                                                                  "/terrain/traversability"}
-    assert all(s.reliability == "reliable" for s in specs.values())
+    # df_sim publishes /clock best effort (rclpy's clock subscriptions are); everything else is reliable.
+    assert {n for n, s in specs.items() if s.reliability != "reliable"} == {"/clock"}
+    assert specs["/clock"].reliability == "best_effort"
 
 
 @pytest.mark.timeout(10)

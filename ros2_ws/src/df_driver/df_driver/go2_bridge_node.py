@@ -44,7 +44,6 @@ class Go2BridgeNode(Node):
         self._lock = threading.Lock()
         self._running = True
         self._last_odom = None
-        self._last_diagnostic = None
         self._report_lock = threading.Lock()
         try:
             self.channel = LowLevelChannel(self.params.dds, role="controller")
@@ -158,18 +157,6 @@ class Go2BridgeNode(Node):
         if state == ACTIVE and (odom_age is None or odom_age > ODOM_STALE_S):
             level = max(level, WARN)
             message += f"; /odom (motion capture) is {'missing' if odom_age is None else f'{odom_age:.2f} s old'}"
-        if (level, message) != self._last_diagnostic:
-            self._last_diagnostic = (level, message)
-            log = self.get_logger()
-            if level == OK:
-                log.info(message)
-            elif level == WARN:
-                log.warning(message)
-            else:
-                log.error(message)
-        # Logged above, one call site per severity: DiagnosticsReporter logs every severity from one
-        # call site, which rclpy refuses ("Logger severity cannot be changed between calls").
-        self.diagnostics._last = (level, message)
         self.diagnostics.report(level, message, values)
 
     def close(self):

@@ -1,6 +1,6 @@
 """Which legs are in stance now, and where a swing foot should be.
 
-The swing curve is df_common.swing.swing_point's (evaluated on floats by swing_point_floats).
+The swing curve is df_common.swing's (swing_point_floats on the hot path).
 
 Rule (documented in docs/driver.md): a leg swings while liftoff_time <= t < touchdown_time of the
 plan's swing for that leg, and stands otherwise. These are the same times the swing trajectory
@@ -16,39 +16,13 @@ Contact events refine the schedule (when use_foot_contacts):
 
 import math
 
+from df_common.swing import swing_point_floats
+
 STANCE = 0
 SWING = 1
 LATE = 2          # past the scheduled touchdown, still reaching down for the ground
 PHASE_NAMES = {STANCE: "stance", SWING: "swing", LATE: "late touchdown"}
 _MAX_DIFF_STEP = 0.01   # [s] longest tick gap over which the swing velocity is differenced
-
-
-def _quintic(s):
-    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2
-
-
-def swing_point_floats(p0, p1, apex_height, t0, t1, t):
-    """df_common.swing.swing_point on plain floats (3-sequences in, 3-tuples out): the same curve,
-    a quarter of the cost of the numpy version (this runs for every swing leg every tick).
-    test_swing_point_floats_is_df_common_swing_point holds the two equal."""
-    x0, y0, z0 = p0
-    x1, y1, z1 = p1
-    duration = t1 - t0
-    if not duration > 0:
-        return ((x1, y1, z1) if t >= t1 else (x0, y0, z0)), (0.0, 0.0, 0.0)
-    s = min(max((t - t0) / duration, 0.0), 1.0)
-    if s <= 0.0 or s >= 1.0:
-        return ((x0, y0, z0) if s <= 0.0 else (x1, y1, z1)), (0.0, 0.0, 0.0)
-    h, dh = _quintic(s)
-    dx, dy = x1 - x0, y1 - y0
-    z_top = max(z0, z1) + apex_height
-    if s < 0.5:                    # up from p0 to the apex over s in [0, 0.5], down to p1 after
-        a, da = _quintic(2.0 * s)
-        z, vz = z0 + (z_top - z0) * a, (z_top - z0) * da * 2.0 / duration
-    else:
-        a, da = _quintic(2.0 * s - 1.0)
-        z, vz = z_top + (z1 - z_top) * a, (z1 - z_top) * da * 2.0 / duration
-    return (x0 + dx * h, y0 + dy * h, z), (dx * dh / duration, dy * dh / duration, vz)
 
 
 class PlanSwings:

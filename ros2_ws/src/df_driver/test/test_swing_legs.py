@@ -14,7 +14,6 @@ from df_common.types import MODE_WALK, MpcSolution, Plan
 from df_driver.leg_controller import LegController
 from df_driver.parameters import DriverParameters
 from df_driver.scenarios import foot_positions_world, robot_state, stand_up_to_walk, trot_plan, weight_forces
-from df_driver.swing_tracking import swing_point_floats
 
 TICK = 0.002
 
@@ -31,21 +30,6 @@ def _walking(model, **overrides):
 
 def _zero_forces(t):
     return MpcSolution(t=t, dt=0.02, forces=np.zeros((15, NUM_LEGS, 3)), predicted_state=np.zeros((15, 12)))
-
-
-def test_swing_point_floats_is_df_common_swing_point():
-    """The driver evaluates df_common's swing curve on floats; both give the same numbers."""
-    rng = np.random.default_rng(8)
-    for _ in range(400):
-        p0, p1 = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
-        apex = rng.uniform(0.0, 0.15)
-        t0 = rng.uniform(0, 10)
-        t1 = t0 + rng.choice([0.0, -0.01, rng.uniform(0.05, 0.4)])
-        for t in (t0 - 0.01, t0, t0 + 0.25 * (t1 - t0), (t0 + t1) / 2, rng.uniform(min(t0, t1), max(t0, t1) + 1e-9), t1, t1 + 0.01):
-            pos, vel = swing_point(p0, p1, apex, t0, t1, t)
-            pos_f, vel_f = swing_point_floats(tuple(p0), tuple(p1), apex, t0, t1, t)
-            np.testing.assert_allclose(pos_f, pos, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(vel_f, vel, rtol=0, atol=1e-9)
 
 
 def test_swing_foot_follows_the_trajectory_and_lands_on_the_foothold(model):

@@ -36,25 +36,6 @@ from df_planner.terrain_msgs import map_text_msg, occupancy_grid_msg, twist_from
 ZERO_TWIST = (0.0, 0.0, 0.0)
 
 
-class _Diagnostics(DiagnosticsReporter):
-    """DiagnosticsReporter, logging each level from its own call site: rclpy refuses a logging call
-    site whose severity changes ("Logger severity cannot be changed between calls"), which
-    node_support's single `(log.info if ... else log.warning ...)(message)` hits on the first change
-    from OK to WARN. Remove once df_common.node_support logs per level."""
-
-    def report(self, level, message, values=None, stamp=None):
-        if (level, message) != self._last:
-            log = self._node.get_logger()
-            if level == OK:
-                log.info(message)
-            elif level == WARN:
-                log.warning(message)
-            else:
-                log.error(message)
-            self._last = (level, message)
-        super().report(level, message, values, stamp)
-
-
 def _stamp_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
@@ -77,7 +58,7 @@ class PlannerNode(Node):
         self.pub_plan = self.create_publisher(PlanMsg, "/plan", reliable)
         self.pub_map = self.create_publisher(String, "/terrain/map", latched)
         self.pub_grid = self.create_publisher(OccupancyGrid, "/terrain/traversability", latched)
-        self.diagnostics = _Diagnostics(self, "df_planner: planner")
+        self.diagnostics = DiagnosticsReporter(self, "df_planner: planner")
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, reliable)
         self.create_subscription(Odometry, "/odom", self._on_odom, reliable)
         self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, reliable)

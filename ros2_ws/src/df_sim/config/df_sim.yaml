@@ -4,6 +4,14 @@ sim_node:
   ros__parameters:
     # --- node
     map: "maps/beam_0.15.yaml"      # terrain file (relative paths: from the working directory)
+    interface: "ros"                # "ros" (/leg_command, state topics) | "unitree_dds" (the Go2's rt/lowcmd,
+                                    # rt/lowstate; go2_bridge_node in between; real time only)
+    dds:                            # unitree_dds: as go2_bridge_node's dds.* (loopback defaults)
+      interface: "lo"               # network interface
+      domain_id: 1                  # CycloneDDS domain of rt/lowcmd, rt/lowstate
+      peers: ["127.0.0.1"]          # unicast discovery peers, "ip" or "ip:port"
+      allow_multicast: "false"      # "false", "spdp" (discovery only) or "true"
+      max_participant_index: 20
     synchronous: false              # step only on the leg command answering the last state
     sync_timeout: 1.0               # wall seconds to wait for that command before stepping on [s]
     start_subscribers: 0            # synchronous: hold the start until each state topic has this many subscribers

@@ -4,9 +4,10 @@ ROS parameter of the same name. Robot numbers (masses, inertias, limits, standin
 here: they come from the URDF and SRDF."""
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4")
+INTERFACES = ("ros", "unitree_dds")
 
 
 @dataclass(frozen=True)
@@ -99,8 +100,23 @@ class SimParameters:
 
 
 @dataclass(frozen=True)
+class SimDdsParameters:
+    """interface unitree_dds: where the simulated Go2 speaks rt/lowcmd and rt/lowstate. The same
+    names and defaults as go2_bridge_node's `dds.*` parameters (df_driver.unitree.dds.DdsParameters,
+    which validates them when the node opens the channel; test_params_and_maps.py checks the defaults)."""
+    interface: str = "lo"                   # network interface
+    domain_id: int = 1                      # CycloneDDS domain of rt/lowcmd, rt/lowstate
+    peers: tuple = ("127.0.0.1",)           # unicast discovery peers, "ip" or "ip:port"
+    allow_multicast: str = "false"          # "false", "spdp" (discovery only) or "true"
+    max_participant_index: int = 20
+
+
+@dataclass(frozen=True)
 class SimNodeParameters:
     map: str = "maps/beam_0.15.yaml"        # terrain file (relative paths: from the working directory)
+    interface: str = "ros"                  # "ros": /leg_command in, state topics out; "unitree_dds": the
+                                            # Go2's rt/lowcmd in, rt/lowstate out (go2_bridge_node between)
+    dds: SimDdsParameters = field(default_factory=SimDdsParameters)
     synchronous: bool = False               # step only on the leg command answering the last state
     sync_timeout: float = 1.0               # wall seconds to wait for that command before stepping on [s]
     start_subscribers: int = 0              # synchronous: hold the start until /joint_states, /odom and
@@ -116,6 +132,13 @@ class SimNodeParameters:
     def __post_init__(self):
         if not isinstance(self.map, str) or not self.map:
             raise ValueError("map must be the path of a maps/*.yaml terrain file")
+        if self.interface not in INTERFACES:
+            raise ValueError(f"interface must be one of {INTERFACES}, got {self.interface!r}")
+        if self.interface == "unitree_dds" and self.synchronous:
+            raise ValueError("synchronous must be false with interface unitree_dds: the bridge's watchdog "
+                             "runs on the wall clock, so the simulated Go2 runs in real time")
+        if not isinstance(self.dds, SimDdsParameters):
+            raise ValueError(f"dds must be SimDdsParameters, got {type(self.dds).__name__}")
         _positive(self, "sync_timeout", 1e-3, 600.0)
         if isinstance(self.start_subscribers, bool) or not isinstance(self.start_subscribers, int) \
                 or not 0 <= self.start_subscribers <= 64:

@@ -10,10 +10,19 @@ Two modes (parameter `synchronous`):
   step. A loaded CPU slows the sim clock instead of changing the outcome. If no answer comes within
   sync_timeout wall seconds, the node reports the stalled stack on /diagnostics and steps on in real
   time with the watchdog's damping until the stack answers again.
+
+With `interface: unitree_dds` the node is a Go2 on the Unitree low-level DDS interface instead
+(df_sim.unitree_dds; go2_bridge_node turns it into the stack's topics, as on the robot): LowCmd from
+rt/lowcmd in, LowState on rt/lowstate out every tick, in real time only. On ROS it then publishes
+only what the robot's surroundings would: /odom (the motion-capture stand-in: ground-truth pose and
+twist, stamped with this machine's ROS clock as motion capture is) and the referee's /sim/status
+and /diagnostics; no /clock, /joint_states, /imu/data, /foot_contacts (the bridge's), no
+/leg_command.
 """
 
 import sys
 import time
+from dataclasses import asdict, replace
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -89,18 +98,23 @@ class SimNode(Node):
         self.sim = Go2Simulation(terrain, self.sim_params)
         self.dt = self.sim_params.control_dt
 
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
-        self.pub_imu = self.create_publisher(Imu, "/imu/data", 10)
+        self.go2 = None                 # interface unitree_dds: the robot end of rt/lowcmd, rt/lowstate
+        self._commands = None           # interface ros: the /leg_command waiter
         self.pub_odom = self.create_publisher(Odometry, "/odom", 10)
-        self.pub_feet = self.create_publisher(FootContacts, "/foot_contacts", 10)
         self.pub_status = self.create_publisher(SimStatus, "/sim/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.sub_command = self.create_subscription(LegCommand, "/leg_command", self._on_leg_command, 10)
+        if self.config.interface == "unitree_dds":
+            self.go2 = _open_go2_dds(self.config.dds)
+        else:
+            self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+            self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
+            self.pub_imu = self.create_publisher(Imu, "/imu/data", 10)
+            self.pub_feet = self.create_publisher(FootContacts, "/foot_contacts", 10)
+            self.sub_command = self.create_subscription(LegCommand, "/leg_command", self._on_leg_command, 10)
+            self._commands = _SubscriptionWaiter(self, self.sub_command)
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
-        self._commands = _SubscriptionWaiter(self, self.sub_command)
         self._next_service = 0.0
 
         self.matcher = CommandMatcher()
@@ -134,9 +148,15 @@ class SimNode(Node):
             except render.RenderUnavailable as e:
                 self.get_logger().warning(f"no viewer: {e}")
         mode = "synchronous" if self.config.synchronous else "real time"
+        if self.go2 is not None:
+            d = self.config.dds
+            source = (f"LowCmd on rt/lowcmd (Unitree DDS: interface {d.interface}, domain {d.domain_id}, "
+                      f"peers {list(d.peers)})")
+        else:
+            source = "/leg_command"
         self.get_logger().info(
             f"Go2 on {terrain.name} ({self.config.map}), {mode}, physics {self.sim_params.timestep * 1e3:g} ms, "
-            f"control {self.dt * 1e3:g} ms; waiting for /leg_command"
+            f"control {self.dt * 1e3:g} ms; waiting for {source}"
             + (" (robot held at the start pose until then)" if self.sim_params.hold_until_first_command else ""))
 
     # ------------------------------------------------------------------ callbacks
@@ -175,6 +195,13 @@ class SimNode(Node):
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
         state, imu = self.sim.robot_state(), self.sim.imu()
+        if self.go2 is not None:
+            # The robot's state goes out as LowState first (the bridge stamps what it publishes with
+            # its own clock); /odom, as motion capture, carries this machine's clock at measurement.
+            measured = conv.time_from_msg(self.get_clock().now().to_msg())
+            self.go2.publish_state(imu_as_state(state, imu), imu.linear_acceleration, self.sim.measured_torques())
+            self.pub_odom.publish(conv.odom_msg(replace(state, t=measured)))
+            return
         clock = Clock()
         clock.clock = conv.time_to_msg(self.sim.time)
         self.pub_clock.publish(clock)
@@ -212,7 +239,9 @@ class SimNode(Node):
             "fallen": st.fallen, "fall_reason": st.fall_reason,
             "accepted_commands": st.accepted_commands, "rejected_commands": st.rejected_commands,
             "stale_commands": self.stale_commands, "stalls": self.stalls, "seed": st.seed,
-            "push_force": " ".join(f"{v:.1f}" for v in st.push_force)}
+            "push_force": " ".join(f"{v:.1f}" for v in st.push_force), "interface": self.config.interface}
+        if self.go2 is not None:
+            values.update({f"lowcmd_{k}": v for k, v in asdict(self.go2.counts).items()})
         self.pub_diag.publish(diagnostic_array(st.t, level, message, values))
         self._next_diag = time.monotonic() + self.config.diagnostics_period
 
@@ -259,7 +288,13 @@ class SimNode(Node):
 
     def _receive_commands(self, timeout: float) -> bool:
         """Hand every /leg_command message waiting to _on_leg_command; if there is none, wait up to
-        timeout seconds for one. True when at least one arrived."""
+        timeout seconds for one. True when at least one arrived. With unitree_dds: apply the newest
+        LowCmd (checked header and CRC) the same way."""
+        if self.go2 is not None:
+            cmd = self.go2.poll(self.sim.time, timeout=min(max(timeout, 0.0), SERVICE_PERIOD))
+            if cmd is not None:
+                self.sim.set_command(cmd)
+            return cmd is not None
         got = False
         for attempt in range(2):
             while True:
@@ -381,7 +416,27 @@ class SimNode(Node):
         if self.viewer is not None:
             self.viewer.close()
             self.viewer = None
-        self._commands.destroy()
+        if self._commands is not None:
+            self._commands.destroy()
+        if self.go2 is not None:
+            self.go2.close()
+            self.go2 = None
+
+
+def _open_go2_dds(settings):
+    """The simulated Go2's DDS channel; ValueError (the node stops with it) on a malformed setting
+    or a channel that does not open."""
+    from df_driver.unitree.dds import ChannelError, DdsParameters
+    from df_sim.unitree_dds import SimulatedGo2Dds
+
+    try:
+        dds = DdsParameters(**asdict(settings))
+    except ValueError as e:
+        raise ValueError(f"dds.{e}") from None
+    try:
+        return SimulatedGo2Dds(dds)
+    except ChannelError as e:
+        raise ValueError(f"cannot open the Go2 DDS channel: {e}") from e
 
 
 def main(args=None):

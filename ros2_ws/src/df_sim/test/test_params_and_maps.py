@@ -1,23 +1,42 @@
 """Parameters are validated with errors naming the parameter, config/df_sim.yaml mirrors the
 defaults, and bad terrain files give clear errors, never a half-built world."""
 
-from dataclasses import fields
+from dataclasses import asdict, fields, is_dataclass
 from pathlib import Path
 
 import pytest
 import yaml
 
 from df_common.terrain import MapError, beam_map_data, load_map, parse_map
-from df_sim.params import SimNodeParameters, SimParameters
+from df_sim.params import SimDdsParameters, SimNodeParameters, SimParameters
 from df_sim.simulation import Go2Simulation
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "df_sim.yaml"
 
 
+def _as_yaml(params):
+    """A parameters dataclass as its ROS parameter file holds it: nested groups, lists for tuples."""
+    return {f.name: _as_yaml(v) if is_dataclass(v) else list(v) if isinstance(v, tuple) else v
+            for f in fields(params) for v in [getattr(params, f.name)]}
+
+
 def test_config_yaml_mirrors_the_parameter_defaults():
     values = yaml.safe_load(CONFIG.read_text())["sim_node"]["ros__parameters"]
-    defaults = {f.name: f.default for cls in (SimNodeParameters, SimParameters) for f in fields(cls)}
+    defaults = {**_as_yaml(SimNodeParameters()), **_as_yaml(SimParameters())}
     assert values == defaults
+
+
+def test_dds_defaults_are_the_go2_bridges():
+    dds = pytest.importorskip("df_driver.unitree.dds", reason="df_driver not on the path")
+    assert asdict(SimDdsParameters()) == asdict(dds.DdsParameters())
+
+
+def test_unitree_dds_interface_refuses_synchronous_mode_and_unknown_interfaces():
+    assert SimNodeParameters(interface="unitree_dds").dds.domain_id == 1
+    with pytest.raises(ValueError, match="synchronous must be false with interface unitree_dds"):
+        SimNodeParameters(interface="unitree_dds", synchronous=True)
+    with pytest.raises(ValueError, match="interface must be one of"):
+        SimNodeParameters(interface="dds")
 
 
 @pytest.mark.parametrize("kwargs, words", [

@@ -1,0 +1,176 @@
+"""The whole stack drives df_sim through the Unitree DDS interface, as it would drive the real Go2:
+sim_node (interface unitree_dds: LowState out, LowCmd in, /odom as the motion-capture stand-in),
+go2_bridge_node, planner_node, mpc_node and driver_node as separate processes on the wall clock
+(no /clock, use_sim_time false, match_stamps false: the hardware settings). The bridge arms on the
+driver's stand-up, the robot stands, and on a forward twist it walks at least 1 m on flat ground
+without falling, within a bounded wall time.
+
+Loopback only: ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST and a ROS domain of the test's own;
+CycloneDDS on lo, multicast off, peer 127.0.0.1, a DDS domain of its own (>= 100). Every process is
+a ManagedProcess context, so each ends even when an assertion fails."""
+
+import json
+import os
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("cyclonedds", reason="cyclonedds not installed (scripts/setup_cyclonedds.sh)")
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)")
+
+from df_common.process_testing import ManagedProcess, loopback_env, node_executable  # noqa: E402
+
+FLAT = Path(__file__).resolve().parents[4] / "maps" / "flat.yaml"
+SPEED = 0.5                    # forward twist [m/s]
+DISTANCE = 1.0                 # to walk [m]
+STAND_HEIGHT_MIN = 0.25        # base origin above flat ground once standing [m] (SRDF pose: about 0.32)
+WALK_WALL_LIMIT = 15.0         # [s] wall time for the metre: 2 s of walking at 0.5 m/s, with margin
+
+
+def domains():
+    k = (os.getpid() + 17) % 30
+    return 100 + k, 200 + k    # ROS domain, CycloneDDS domain of rt/lowcmd, rt/lowstate
+
+
+def argv(package, executable, **params):
+    out = [str(node_executable(package, executable)), "--ros-args"]
+    for name, value in params.items():
+        out += ["-p", f"{name}:={value}"]
+    return out
+
+
+class Watcher:
+    """The test's own node: /odom (height, x), /sim/status (falls, real-time factor), the bridge's
+    /diagnostics, and the /cmd_vel it publishes."""
+
+    def __init__(self, ctx):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from df_msgs.msg import SimStatus
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.node = rclpy.create_node("bridge_full_stack_test", context=ctx)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        self.executor.add_node(self.node)
+        self.odom = None
+        self.status = None
+        self.rtf = []
+        self.bridge_messages = []
+        self.driver_messages = []
+        self.node.create_subscription(Odometry, "/odom", self._on_odom,
+                                      QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.node.create_subscription(SimStatus, "/sim/status", self._on_status, 50)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
+        self.pub_twist = self.node.create_publisher(Twist, "/cmd_vel", 10)
+        self._Twist = Twist
+        self.speed = 0.0
+        self._next_twist = 0.0
+
+    def _on_odom(self, msg):
+        self.odom = msg.pose.pose.position
+
+    def _on_status(self, msg):
+        self.status = msg
+        self.rtf.append(msg.realtime_factor)
+
+    def _on_diagnostics(self, msg):
+        for s in msg.status:
+            for name, log in (("go2_bridge", self.bridge_messages), ("df_driver: leg controller", self.driver_messages)):
+                if s.name == name and (not log or log[-1] != s.message):
+                    log.append(s.message)
+
+    def spin(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+            if time.monotonic() >= self._next_twist:          # /cmd_vel at 20 Hz
+                self._next_twist = time.monotonic() + 0.05
+                twist = self._Twist()
+                twist.linear.x = self.speed
+                self.pub_twist.publish(twist)
+
+    def spin_until(self, predicate, timeout, alive):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.spin(0.05)
+            alive()
+        return predicate()
+
+    def fallen(self):
+        return self.status is not None and self.status.fallen
+
+
+@pytest.mark.dds
+@pytest.mark.closed_loop
+@pytest.mark.timeout(150)
+def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(monkeypatch, tmp_path):
+    ros_domain, dds_domain = domains()
+    env = loopback_env(ros_domain)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    hardware = dict(use_sim_time="false", match_stamps="false")       # what a real Go2 set-up runs with
+    specs = {
+        "sim_node": argv("df_sim", "sim_node", map=FLAT, interface="unitree_dds", **{"dds.domain_id": dds_domain}),
+        "go2_bridge_node": argv("df_driver", "go2_bridge_node", use_sim_time="false", gain_ramp_time=os.environ.get("T_RAMP", "0.05"),
+                                watchdog_timeout=os.environ.get("T_WD", "0.25"), **{"dds.domain_id": dds_domain}),
+        "planner_node": argv("df_planner", "planner_node", map=FLAT, **hardware),
+        "mpc_node": argv("df_mpc", "mpc_node", **hardware),
+        "driver_node": argv("df_driver", "driver_node", **hardware),
+    }
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    wall0 = time.monotonic()
+    report = {}
+    try:
+        with ExitStack() as stack:
+            procs = {name: stack.enter_context(ManagedProcess(cmd, env=env, name=name, log_dir=tmp_path))
+                     for name, cmd in specs.items()}
+            watcher = Watcher(ctx)
+
+            def logs():
+                return "\n".join(f"--- {n} ---\n{p.output()[-3000:]}" for n, p in procs.items())
+
+            def alive():
+                dead = [n for n, p in procs.items() if not p.alive()]
+                assert not dead, f"{dead} exited\n{logs()}"
+
+            # Stand: the driver's stand-up arms the bridge, which ramps its gains in; the sim held the
+            # robot at the start pose until the first LowCmd.
+            assert watcher.spin_until(lambda: any("armed" in m for m in watcher.bridge_messages), 60.0, alive), \
+                f"the bridge never armed: {watcher.bridge_messages}\n{logs()}"
+            t_armed = time.monotonic()
+            assert watcher.spin_until(lambda: any(m.startswith("walk") for m in watcher.driver_messages) or
+                                      watcher.fallen(), 15.0, alive), \
+                f"the driver never walked after the stand-up: {watcher.driver_messages}\n{logs()}"
+            assert not watcher.fallen(), f"fell while standing up: {watcher.status.fall_reason}\n{logs()}"
+            watcher.spin(0.5)
+            start = watcher.odom
+            assert start is not None and start.z >= STAND_HEIGHT_MIN, f"not standing: base at {start}\n{logs()}"
+            report.update(start_up_wall_s=round(t_armed - wall0, 1), stand_wall_s=round(time.monotonic() - t_armed, 1),
+                          stand_height_m=round(start.z, 3))
+
+            # Walk.
+            watcher.speed = SPEED
+            t_walk = time.monotonic()
+            watcher.rtf.clear()
+            walked = watcher.spin_until(lambda: watcher.odom.x - start.x >= DISTANCE or watcher.fallen(),
+                                        WALK_WALL_LIMIT, alive)
+            report.update(walk_wall_s=round(time.monotonic() - t_walk, 1), distance_m=round(watcher.odom.x - start.x, 3),
+                          lateral_drift_m=round(watcher.odom.y - start.y, 3), height_m=round(watcher.odom.z, 3),
+                          rtf_min=round(min(watcher.rtf, default=0.0), 3),
+                          rtf_mean=round(sum(watcher.rtf) / max(len(watcher.rtf), 1), 3),
+                          bridge=watcher.bridge_messages[-3:], total_wall_s=round(time.monotonic() - wall0, 1))
+            print("bridge full stack:", json.dumps(report))
+            assert not watcher.fallen(), f"fell: {watcher.status.fall_reason}; {report}\n{logs()}"
+            assert walked, f"walked {report['distance_m']} m in {WALK_WALL_LIMIT} s; {report}\n{logs()}"
+            assert watcher.odom.z >= STAND_HEIGHT_MIN, report
+            assert "damping" not in " ".join(watcher.bridge_messages), f"the bridge damped: {report}\n{logs()}"
+            watcher.node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
