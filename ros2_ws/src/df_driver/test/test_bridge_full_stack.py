@@ -133,44 +133,47 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
                      for name, cmd in specs.items()}
             watcher = Watcher(ctx)
 
-            def logs():
-                return "\n".join(f"--- {n} ---\n{p.output()[-3000:]}" for n, p in procs.items())
+            def summary():
+                rtf = watcher.rtf[1:]          # the first value covers the start-up
+                report.update(rtf_min=round(min(rtf, default=0.0), 3), rtf_mean=round(sum(rtf) / max(len(rtf), 1), 3),
+                              bridge=watcher.bridge_messages[-4:], driver=watcher.driver_messages[-4:],
+                              fall=watcher.status.fall_reason if watcher.fallen() else "",
+                              total_wall_s=round(time.monotonic() - wall0, 1))
+                logs = "\n".join(f"--- {n} ---\n{p.output()[-2500:]}" for n, p in procs.items())
+                return f"{json.dumps(report)}\n{logs}"
 
             def alive():
                 dead = [n for n, p in procs.items() if not p.alive()]
-                assert not dead, f"{dead} exited\n{logs()}"
+                assert not dead, f"{dead} exited: {summary()}"
 
-            # Stand: the driver's stand-up arms the bridge, which ramps its gains in; the sim held the
+            # Stand: the driver's stand-up arms the bridge, which ramps its gains in; the sim holds the
             # robot at the start pose until the first LowCmd.
             assert watcher.spin_until(lambda: any("armed" in m for m in watcher.bridge_messages), 60.0, alive), \
-                f"the bridge never armed: {watcher.bridge_messages}\n{logs()}"
+                f"the bridge never armed: {summary()}"
             t_armed = time.monotonic()
+            report.update(start_up_wall_s=round(t_armed - wall0, 1))
             assert watcher.spin_until(lambda: any(m.startswith("walk") for m in watcher.driver_messages) or
-                                      watcher.fallen(), 15.0, alive), \
-                f"the driver never walked after the stand-up: {watcher.driver_messages}\n{logs()}"
-            assert not watcher.fallen(), f"fell while standing up: {watcher.status.fall_reason}\n{logs()}"
+                                      watcher.fallen(), 15.0, alive), f"the driver never walked: {summary()}"
             watcher.spin(0.5)
             start = watcher.odom
-            assert start is not None and start.z >= STAND_HEIGHT_MIN, f"not standing: base at {start}\n{logs()}"
-            report.update(start_up_wall_s=round(t_armed - wall0, 1), stand_wall_s=round(time.monotonic() - t_armed, 1),
-                          stand_height_m=round(start.z, 3))
+            report.update(stand_wall_s=round(time.monotonic() - t_armed, 1), stand_height_m=round(start.z, 3))
+            assert not watcher.fallen(), f"fell while standing up: {summary()}"
+            assert start.z >= STAND_HEIGHT_MIN, f"not standing: {summary()}"
 
             # Walk.
             watcher.speed = SPEED
             t_walk = time.monotonic()
-            watcher.rtf.clear()
             walked = watcher.spin_until(lambda: watcher.odom.x - start.x >= DISTANCE or watcher.fallen(),
                                         WALK_WALL_LIMIT, alive)
-            report.update(walk_wall_s=round(time.monotonic() - t_walk, 1), distance_m=round(watcher.odom.x - start.x, 3),
-                          lateral_drift_m=round(watcher.odom.y - start.y, 3), height_m=round(watcher.odom.z, 3),
-                          rtf_min=round(min(watcher.rtf, default=0.0), 3),
-                          rtf_mean=round(sum(watcher.rtf) / max(len(watcher.rtf), 1), 3),
-                          bridge=watcher.bridge_messages[-3:], total_wall_s=round(time.monotonic() - wall0, 1))
-            print("bridge full stack:", json.dumps(report))
-            assert not watcher.fallen(), f"fell: {watcher.status.fall_reason}; {report}\n{logs()}"
-            assert walked, f"walked {report['distance_m']} m in {WALK_WALL_LIMIT} s; {report}\n{logs()}"
-            assert watcher.odom.z >= STAND_HEIGHT_MIN, report
-            assert "damping" not in " ".join(watcher.bridge_messages), f"the bridge damped: {report}\n{logs()}"
+            pos = watcher.odom
+            report.update(walk_wall_s=round(time.monotonic() - t_walk, 1), distance_m=round(pos.x - start.x, 3),
+                          lateral_drift_m=round(pos.y - start.y, 3), height_m=round(pos.z, 3))
+            text = summary()
+            print("bridge full stack:", text.split("\n")[0])
+            assert not watcher.fallen(), f"fell: {text}"
+            assert walked, f"did not walk {DISTANCE} m within {WALK_WALL_LIMIT} s: {text}"
+            assert pos.z >= STAND_HEIGHT_MIN, text
+            assert not any("damping" in m for m in watcher.bridge_messages), f"the bridge damped: {text}"
             watcher.node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)

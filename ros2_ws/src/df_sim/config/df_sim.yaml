@@ -12,6 +12,7 @@ sim_node:
       peers: ["127.0.0.1"]          # unicast discovery peers, "ip" or "ip:port"
       allow_multicast: "false"      # "false", "spdp" (discovery only) or "true"
       max_participant_index: 20
+    odom_rate: 250.0                # unitree_dds: /odom (motion-capture stand-in) rate [Hz of sim time]; ros: every tick
     synchronous: false              # step only on the leg command answering the last state
     sync_timeout: 1.0               # wall seconds to wait for that command before stepping on [s]
     start_subscribers: 0            # synchronous: hold the start until each state topic has this many subscribers

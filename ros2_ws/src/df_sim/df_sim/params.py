@@ -117,6 +117,8 @@ class SimNodeParameters:
     interface: str = "ros"                  # "ros": /leg_command in, state topics out; "unitree_dds": the
                                             # Go2's rt/lowcmd in, rt/lowstate out (go2_bridge_node between)
     dds: SimDdsParameters = field(default_factory=SimDdsParameters)
+    odom_rate: float = 250.0                # unitree_dds: /odom (the motion-capture stand-in) rate [Hz of sim
+                                            # time]; with interface ros /odom goes out every tick
     synchronous: bool = False               # step only on the leg command answering the last state
     sync_timeout: float = 1.0               # wall seconds to wait for that command before stepping on [s]
     start_subscribers: int = 0              # synchronous: hold the start until /joint_states, /odom and
@@ -139,6 +141,7 @@ class SimNodeParameters:
                              "runs on the wall clock, so the simulated Go2 runs in real time")
         if not isinstance(self.dds, SimDdsParameters):
             raise ValueError(f"dds must be SimDdsParameters, got {type(self.dds).__name__}")
+        _positive(self, "odom_rate", 1.0, 1000.0)
         _positive(self, "sync_timeout", 1e-3, 600.0)
         if isinstance(self.start_subscribers, bool) or not isinstance(self.start_subscribers, int) \
                 or not 0 <= self.start_subscribers <= 64:

@@ -127,6 +127,7 @@ class SimNode(Node):
         self.stalls = 0
         self._ticks = 0
         self._status_every = max(1, int(round(1.0 / (self.config.status_rate * self.dt))))
+        self._odom_every = max(1, int(round(1.0 / (self.config.odom_rate * self.dt)))) if self.go2 is not None else 1
         self._last_report = None
         self._last_rejection = ""
         self._was_fallen = False
@@ -200,7 +201,8 @@ class SimNode(Node):
             # its own clock); /odom, as motion capture, carries this machine's clock at measurement.
             measured = conv.time_from_msg(self.get_clock().now().to_msg())
             self.go2.publish_state(imu_as_state(state, imu), imu.linear_acceleration, self.sim.measured_torques())
-            self.pub_odom.publish(conv.odom_msg(replace(state, t=measured)))
+            if self._ticks % self._odom_every == 0:
+                self.pub_odom.publish(conv.odom_msg(replace(state, t=measured)))
             return
         clock = Clock()
         clock.clock = conv.time_to_msg(self.sim.time)
