@@ -383,8 +383,14 @@ def main(argv=None):
                     help="largest lateral push [N] (sweep: default 25; trajectories' fall: default 30)")
     ap.add_argument("--max-seeds", type=int, default=8, help="trajectories: seeds tried for the fall")
     ap.add_argument("--speed", type=float, default=0.4, help="sweep: forward speed [m/s]")
+    ap.add_argument("--gaits", nargs="+", default=None, metavar="GAIT:D",
+                    help="only these gaits, e.g. trot:0.75 walk:0.75 (default: the campaign's own)")
     ap.add_argument("--out", default=None, help="results folder (default <root>/docs/results)")
     a = ap.parse_args(argv)
+    try:
+        gaits = None if a.gaits is None else {(g.split(":")[0], float(g.split(":")[1])) for g in a.gaits}
+    except (IndexError, ValueError):
+        ap.error(f"--gaits takes GAIT:DUTY_FACTOR entries, got {a.gaits}")
     root = Path(os.environ.get("DF_ROOT", Path.cwd()))
     out = Path(a.out) if a.out else root / "docs" / "results"
     out.mkdir(parents=True, exist_ok=True)
@@ -396,10 +402,14 @@ def main(argv=None):
     trials = a.trials or (5 if a.kind == "paper" else 3)
     jobs = a.jobs or (1 if a.ros else 2)
     configs = trial_configs(a.kind, trials, push_force, a.speed, root / "maps")
+    if gaits is not None:
+        configs = [c for c in configs if (c.gait, c.duty_factor) in gaits]
+        if not configs:
+            ap.error(f"no trial of the {a.kind} campaign has a gait in {sorted(gaits)}")
     t0 = time.monotonic()
     results = run_campaign(configs, a.ros, jobs)
     wall = time.monotonic() - t0
-    stem = f"{a.kind}{'_ros' if a.ros else ''}"
+    stem = f"{a.kind}{'_ros' if a.ros else ''}{'_' + '_'.join(sorted(a.gaits)).replace(':', '') if a.gaits else ''}"
     (out / f"{stem}_trials.jsonl").write_text("".join(json.dumps(r, default=float) + "\n" for r in results))
     if a.kind == "paper":
         md = paper_markdown(results, command, wall)

@@ -53,10 +53,13 @@ class DriverNode(Node):
         self._commands = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Without match_stamps (real time, hardware) only the newest state counts: a driver that falls
+        # behind skips to it instead of working through a queue of old states.
+        state_qos = reliable if cfg.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_command = self.create_publisher(LegCommandMsg, "/leg_command", reliable)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, reliable)
-        self.create_subscription(Odometry, "/odom", self._on_odom, reliable)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, reliable)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, state_qos)
+        self.create_subscription(Odometry, "/odom", self._on_odom, state_qos)
+        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
         self.create_subscription(PlanMsg, "/plan", self._on_plan, reliable)
         self.create_subscription(MpcForces, "/mpc/forces", self._on_forces, reliable)
         self.create_subscription(String, "/driver/mode", self._on_mode_topic, reliable)

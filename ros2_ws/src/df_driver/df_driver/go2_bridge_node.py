@@ -13,6 +13,7 @@ import threading
 import time
 
 from nav_msgs.msg import Odometry
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
@@ -32,6 +33,7 @@ from df_driver.unitree.dds import ChannelError, LowLevelChannel
 from df_msgs.msg import FootContacts, LegCommand as LegCommandMsg
 
 ODOM_STALE_S = 0.2
+RCLError = _rclpy.RCLError
 LEVELS = {ACTIVE: OK, WAITING_FOR_STATE: WARN, DAMPING: WARN, E_STOP: ERROR}
 
 
@@ -81,7 +83,12 @@ class Go2BridgeNode(Node):
                 for sample in self.channel.take():
                     measured = self.core.on_low_state(time.monotonic(), sample) or measured
             if measured is not None and self._running:
-                self._publish_state(measured)
+                try:
+                    self._publish_state(measured)
+                except RCLError:
+                    if self.context.ok():
+                        raise
+                    return                       # SIGINT shut the context down: the node is stopping
 
     def _command_loop(self):
         period = 1.0 / self.params.rate_hz
@@ -95,7 +102,11 @@ class Go2BridgeNode(Node):
                 self.channel.write(sample)
             if state != last_state:              # report a change at once, not at the next 2 Hz tick
                 last_state = state
-                self._report()
+                try:
+                    self._report()
+                except RCLError:
+                    if self.context.ok():
+                        raise                    # else SIGINT shut the context down: close() takes over
             next_t += period
             delay = next_t - time.monotonic()
             if delay > 0:

@@ -44,9 +44,12 @@ class MpcNode(Node):
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_forces = self.create_publisher(MpcForces, "/mpc/forces", reliable)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, reliable)
-        self.create_subscription(Odometry, "/odom", self._on_odom, reliable)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, reliable)
+        # Without match_stamps (real time, hardware) only the newest state counts: an MPC that falls
+        # behind skips to it instead of working through a queue of old states.
+        state_qos = reliable if self.config.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, state_qos)
+        self.create_subscription(Odometry, "/odom", self._on_odom, state_qos)
+        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
         self.create_subscription(PlanMsg, "/plan", self._on_plan, reliable)
         self.create_timer(self.config.diagnostics_period, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -91,7 +94,9 @@ class MpcNode(Node):
         if js is None or odom is None:
             return
         t_ns = _stamp_ns(js.header.stamp)
-        if not self.timing.is_mpc_tick(t_ns * 1e-9):
+        # Simulation: the MPC tick's own state. Without match_stamps (hardware) state stamps fall
+        # anywhere in a tick: the first state of each MPC tick block is solved from.
+        if self.config.match_stamps and not self.timing.is_mpc_tick(t_ns * 1e-9):
             return
         block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every
         if block == self._last_block or (self._pending is not None and self._pending[0] == block):

@@ -59,9 +59,12 @@ class PlannerNode(Node):
         self.pub_map = self.create_publisher(String, "/terrain/map", latched)
         self.pub_grid = self.create_publisher(OccupancyGrid, "/terrain/traversability", latched)
         self.diagnostics = DiagnosticsReporter(self, "df_planner: planner")
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, reliable)
-        self.create_subscription(Odometry, "/odom", self._on_odom, reliable)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, reliable)
+        # Without match_stamps (real time, hardware) only the newest state counts: a planner that falls
+        # behind skips to it instead of working through a queue of old states.
+        state_qos = reliable if self.config.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, state_qos)
+        self.create_subscription(Odometry, "/odom", self._on_odom, state_qos)
+        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, reliable)
 
         stamp = self.get_clock().now().to_msg()

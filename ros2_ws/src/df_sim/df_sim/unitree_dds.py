@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from df_common.conventions import NUM_JOINTS
-from df_common.rotations import quat_to_matrix, quat_to_rpy
+from df_common.rotations import matrix_to_rpy, quat_to_matrix
 from df_common.types import MODE_DAMPING, MODE_PASSIVE, MODE_WALK, LegCommand, RobotState
 from df_driver.unitree import motor_order
 from df_driver.unitree.bridge_core import LOWCMD_HEAD, LOWCMD_LEVEL_FLAG, MOTOR_MODE_SERVO
@@ -75,6 +75,8 @@ class SimulatedGo2Dds:
         self._state = self._state_codec.new_message()
         self._state["head"][:] = LOWCMD_HEAD
         self._state["level_flag"] = LOWCMD_LEVEL_FLAG
+        self._state["motor_state.mode"][:] = motor_order.joints_to_slots(
+            np.full(NUM_JOINTS, MOTOR_MODE_SERVO), dtype=np.uint8)
         self._lock = threading.Lock()
         self._loop = None
         self._stop = threading.Event()
@@ -126,22 +128,21 @@ class SimulatedGo2Dds:
     def publish_state(self, state: RobotState, linear_acceleration_body, joint_torques=None, tick=None):
         """Publish one LowState: joints (stack order in, Go2 order out), IMU (quaternion w, x, y, z,
         body-frame gyro and specific force, rpy), foot forces (world z of state.foot_forces, N),
-        the robot tick (ms) and the CRC."""
+        the robot tick (ms) and the CRC. Fields are written in place (once per 2 ms tick)."""
         m = self._state
-        m["motor_state.mode"] = motor_order.joints_to_slots(np.full(NUM_JOINTS, MOTOR_MODE_SERVO),
-                                                            dtype=np.uint8)
-        m["motor_state.q"] = motor_order.joints_to_slots(state.joint_positions)
-        m["motor_state.dq"] = motor_order.joints_to_slots(state.joint_velocities)
-        torques = np.zeros(NUM_JOINTS) if joint_torques is None else joint_torques
-        m["motor_state.tau_est"] = motor_order.joints_to_slots(torques)
+        slots = motor_order.STACK_TO_SLOT
+        m["motor_state.q"][slots] = state.joint_positions
+        m["motor_state.dq"][slots] = state.joint_velocities
+        m["motor_state.tau_est"][slots] = 0.0 if joint_torques is None else joint_torques
         q = np.asarray(state.quaternion, dtype=float)
-        m["imu_state.quaternion"] = [q[3], q[0], q[1], q[2]]
-        m["imu_state.gyroscope"] = quat_to_matrix(q).T @ np.asarray(state.angular_velocity, dtype=float)
-        m["imu_state.accelerometer"] = np.asarray(linear_acceleration_body, dtype=float)
-        m["imu_state.rpy"] = quat_to_rpy(q)
+        R = quat_to_matrix(q)
+        m["imu_state.quaternion"][:] = (q[3], q[0], q[1], q[2])
+        m["imu_state.gyroscope"][:] = R.T @ np.asarray(state.angular_velocity, dtype=float)
+        m["imu_state.accelerometer"][:] = linear_acceleration_body
+        m["imu_state.rpy"][:] = matrix_to_rpy(R)
         fz = np.clip(np.rint(np.nan_to_num(np.asarray(state.foot_forces, dtype=float)[:, 2])), 0, INT16_MAX)
-        m["foot_force"] = motor_order.stack_legs_to_unitree(fz.astype(np.int16))
-        m["foot_force_est"] = m["foot_force"]
+        m["foot_force"][motor_order.STACK_LEG_TO_UNITREE] = fz
+        m["foot_force_est"][:] = m["foot_force"]
         m["tick"] = (int(round(state.t * 1000.0)) if tick is None else int(tick)) & 0xFFFFFFFF
         with self._lock:
             m["reserve"] = self.echo

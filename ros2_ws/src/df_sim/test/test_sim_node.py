@@ -183,3 +183,73 @@ def test_realtime_sim_clock_follows_the_wall_clock(tester, domain, tmp_path):
         assert any("waiting for the first leg command" in m for m in _diag_messages(tester))
         rc = sim.stop()
     assert rc == 0
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+def test_unitree_dds_sim_speaks_lowstate_and_lowcmd_and_publishes_only_odom_and_status(tester, domain, tmp_path):
+    """interface unitree_dds: LowState (valid CRC) on rt/lowstate, LowCmd from rt/lowcmd releases the
+    held robot; on ROS only /odom (stamped with the wall clock, no /clock) and /sim/status."""
+    pytest.importorskip("cyclonedds", reason="cyclonedds not installed (scripts/setup_cyclonedds.sh)")
+    import numpy as np
+    from nav_msgs.msg import Odometry
+
+    from df_common.types import MODE_STAND_UP, LegCommand
+    from df_driver.unitree.bridge_core import BridgeParameters, Go2Bridge, JointLimits
+    from df_driver.unitree.dds import DdsParameters, LowLevelChannel
+
+    dds_domain = domain - 50                     # CycloneDDS domain of rt/lowcmd, rt/lowstate (100..180)
+    odom = []
+    tester.node.create_subscription(Odometry, "/odom", odom.append, 100)
+    dds = DdsParameters(interface="lo", domain_id=dds_domain, peers=("127.0.0.1",))
+    bridge = Go2Bridge(BridgeParameters(dds=dds, gain_ramp_time=0.0), JointLimits.from_urdf())
+    argv = _sim_argv("interface:=unitree_dds", f"dds.domain_id:={dds_domain}")
+    with LowLevelChannel(dds, "controller") as ctl, \
+            ManagedProcess(argv, env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
+        assert tester.spin_until(lambda: len(odom) > 10 and ctl.matched(), 30), sim.output()
+        measured = None
+        for _ in range(200):
+            for sample in ctl.take():
+                measured = bridge.on_low_state(time.monotonic(), sample) or measured
+            if measured is not None:
+                break
+            tester.spin(0.01)
+        assert measured is not None and bridge.status.rejected_low_states == 0, bridge.status
+        assert np.all(np.isfinite(measured.joint_positions)) and np.all(measured.foot_force >= 0.0)
+        assert abs(odom[-1].pose.pose.position.z - 0.6344) < 0.005   # held in the SRDF stand on the platform
+        stamp = odom[-1].header.stamp.sec + odom[-1].header.stamp.nanosec * 1e-9
+        assert abs(stamp - time.time()) < 1.0                        # the wall clock, as motion capture
+        for topic in ("/clock", "/joint_states", "/imu/data", "/foot_contacts"):
+            assert tester.node.count_publishers(topic) == 0, topic
+        assert tester.node.count_subscribers("/leg_command") == 0
+        # A stand-up through the bridge core: LowCmds reach the sim and release the held robot.
+        cmd = LegCommand(t=0.0, position=measured.joint_positions, velocity=np.zeros(12), kp=np.full(12, 40.0),
+                         kd=np.full(12, 1.0), torque=np.zeros(12), mode=MODE_STAND_UP)
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and not any("running in real time" in m for m in _diag_messages(tester)):
+            now = time.monotonic()
+            for sample in ctl.take():
+                bridge.on_low_state(now, sample)
+            bridge.on_leg_command(now, cmd)
+            sample = bridge.step(now)
+            if sample is not None:
+                ctl.write(sample)
+            tester.spin(0.002)
+        assert any("running in real time" in m for m in _diag_messages(tester)), sim.output()
+        assert tester.status and not tester.status[-1].fallen and not tester.status[-1].synchronous
+        rc = sim.stop()
+    assert rc == 0
+    assert "Traceback" not in sim.log_path.read_text()
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(60)
+def test_unitree_dds_refuses_synchronous_mode(domain, tmp_path):
+    argv = _sim_argv("interface:=unitree_dds", "synchronous:=true")
+    with ManagedProcess(argv, env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
+        deadline = time.monotonic() + 30
+        while sim.alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        out = sim.output()
+        assert sim.stop() == 1, out
+    assert "synchronous must be false with interface unitree_dds" in out
