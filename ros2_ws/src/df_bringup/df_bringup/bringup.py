@@ -90,7 +90,8 @@ def main(argv=None):
                 break
             time.sleep(0.1)
         codes = group.stop_all()
-    bad = {n: c for n, c in codes.items() if c not in (0, None)}
+    # 0: stopped on SIGINT; -SIGINT: interrupted before its handlers were installed (still starting).
+    bad = {n: c for n, c in codes.items() if c not in (0, None, -signal.SIGINT)}
     if bad and code == 0 and stop["signal"] is not None:
         print(f"bringup: nodes that did not stop cleanly: {bad}", file=sys.stderr)
     print(f"bringup: stopped ({', '.join(f'{n} {c}' for n, c in codes.items())})")

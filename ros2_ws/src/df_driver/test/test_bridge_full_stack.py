@@ -118,7 +118,7 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
     specs = {
         "sim_node": argv("df_sim", "sim_node", map=FLAT, interface="unitree_dds", **{"dds.domain_id": dds_domain}),
         "go2_bridge_node": argv("df_driver", "go2_bridge_node", use_sim_time="false", gain_ramp_time=os.environ.get("T_RAMP", "0.05"),
-                                watchdog_timeout=os.environ.get("T_WD", "0.25"), **{"dds.domain_id": dds_domain}),
+                                watchdog_timeout=os.environ.get("T_WD", "0.25"), kp_max=os.environ.get("T_KP", "250.0"), **{"dds.domain_id": dds_domain}),
         "planner_node": argv("df_planner", "planner_node", map=FLAT, max_odom_skew=os.environ.get("T_SKEW", "0.02"), **hardware),
         "mpc_node": argv("df_mpc", "mpc_node", max_odom_skew=os.environ.get("T_SKEW", "0.02"), **hardware),
         "driver_node": argv("df_driver", "driver_node", odom_max_age=os.environ.get("T_ODOM", "0.05"), **hardware),
