@@ -28,6 +28,10 @@ SPEED = 0.5                    # forward twist [m/s]
 DISTANCE = 1.0                 # to walk [m]
 STAND_HEIGHT_MIN = 0.25        # base origin above flat ground once standing [m] (SRDF pose: about 0.32)
 WALK_WALL_LIMIT = 15.0         # [s] wall time for the metre: 2 s of walking at 0.5 m/s, with margin
+# Bridge settings that differ from its defaults, and why:
+GAIN_RAMP_TIME = 0.05          # [s] df_sim's Go2 starts standing (the real one lies): a 1 s ramp lets it sag
+KP_MAX = 250.0                 # [N m/rad] the driver's swing gains go up to swing_joint_kp_max 250 (hardware.md step 8)
+BRIDGE_WATCHDOG = 0.2          # [s] a shared 2-core test machine stalls processes for 0.1 s and more; robot: 0.05
 
 
 def domains():
@@ -61,6 +65,7 @@ class Watcher:
         self.rtf = []
         self.bridge_messages = []
         self.driver_messages = []
+        self.diagnostics = {}              # name -> values of its latest status
         self.node.create_subscription(Odometry, "/odom", self._on_odom,
                                       QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.node.create_subscription(SimStatus, "/sim/status", self._on_status, 50)
@@ -75,13 +80,18 @@ class Watcher:
 
     def _on_status(self, msg):
         self.status = msg
-        self.rtf.append(msg.realtime_factor)
+        self.rtf.append((time.monotonic(), msg.realtime_factor))
 
     def _on_diagnostics(self, msg):
         for s in msg.status:
+            self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
             for name, log in (("go2_bridge", self.bridge_messages), ("df_driver: leg controller", self.driver_messages)):
                 if s.name == name and (not log or log[-1] != s.message):
                     log.append(s.message)
+
+    def graph_ready(self, expected):
+        return all(self.node.count_publishers(t) >= p and self.node.count_subscribers(t) >= n
+                   for t, (p, n) in expected.items())
 
     def spin(self, seconds):
         end = time.monotonic() + seconds
@@ -117,11 +127,11 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
     hardware = dict(use_sim_time="false", match_stamps="false")       # what a real Go2 set-up runs with
     specs = {
         "sim_node": argv("df_sim", "sim_node", map=FLAT, interface="unitree_dds", **{"dds.domain_id": dds_domain}),
-        "go2_bridge_node": argv("df_driver", "go2_bridge_node", use_sim_time="false", gain_ramp_time=os.environ.get("T_RAMP", "0.05"),
-                                watchdog_timeout=os.environ.get("T_WD", "0.25"), kp_max=os.environ.get("T_KP", "250.0"), **{"dds.domain_id": dds_domain}),
-        "planner_node": argv("df_planner", "planner_node", map=FLAT, max_odom_skew=os.environ.get("T_SKEW", "0.02"), **hardware),
-        "mpc_node": argv("df_mpc", "mpc_node", max_odom_skew=os.environ.get("T_SKEW", "0.02"), **hardware),
-        "driver_node": argv("df_driver", "driver_node", odom_max_age=os.environ.get("T_ODOM", "0.05"), **hardware),
+        "go2_bridge_node": argv("df_driver", "go2_bridge_node", use_sim_time="false", gain_ramp_time=GAIN_RAMP_TIME,
+                                kp_max=KP_MAX, watchdog_timeout=BRIDGE_WATCHDOG, **{"dds.domain_id": dds_domain}),
+        "planner_node": argv("df_planner", "planner_node", map=FLAT, **hardware),
+        "mpc_node": argv("df_mpc", "mpc_node", **hardware),
+        "driver_node": argv("df_driver", "driver_node", **hardware),
     }
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -129,22 +139,40 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
     report = {}
     try:
         with ExitStack() as stack:
-            procs = {name: stack.enter_context(ManagedProcess(cmd, env=env, name=name, log_dir=tmp_path))
-                     for name, cmd in specs.items()}
             watcher = Watcher(ctx)
+            procs = {}
+
+            def start(*names):
+                for name in names:
+                    procs[name] = stack.enter_context(ManagedProcess(specs[name], env=env, name=name, log_dir=tmp_path))
 
             def summary():
-                rtf = watcher.rtf[1:]          # the first value covers the start-up
+                # sim seconds per wall second over 1 s windows, from the second one on (the first covers the start)
+                rtf = [v for _, v in watcher.rtf[50:]]
+                walk = [v for t, v in watcher.rtf if t >= report.get("_t_walk", float("inf"))]
+                d = watcher.diagnostics
                 report.update(rtf_min=round(min(rtf, default=0.0), 3), rtf_mean=round(sum(rtf) / max(len(rtf), 1), 3),
+                              rtf_walk_mean=round(sum(walk) / max(len(walk), 1), 3),
+                              driver_values=d.get("df_driver: leg controller"), mpc_values=d.get("df_mpc: mpc_node"),
+                              bridge_values=d.get("go2_bridge"),
                               bridge=watcher.bridge_messages[-4:], driver=watcher.driver_messages[-4:],
                               fall=watcher.status.fall_reason if watcher.fallen() else "",
                               total_wall_s=round(time.monotonic() - wall0, 1))
                 logs = "\n".join(f"--- {n} ---\n{p.output()[-2500:]}" for n, p in procs.items())
-                return f"{json.dumps(report)}\n{logs}"
+                shown = {k: v for k, v in report.items() if not k.startswith("_")}
+                return f"{json.dumps(shown)}\n{logs}"
 
             def alive():
                 dead = [n for n, p in procs.items() if not p.alive()]
                 assert not dead, f"{dead} exited: {summary()}"
+
+            # The stack first (its start-up takes the CPU for seconds), then the robot: the bridge and the
+            # simulated Go2, as a robot is switched on with its controller already listening.
+            start("planner_node", "mpc_node", "driver_node")
+            assert watcher.spin_until(lambda: watcher.graph_ready(
+                {"/plan": (1, 2), "/mpc/forces": (1, 1), "/leg_command": (1, 0), "/joint_states": (0, 3)}), 60.0, alive), \
+                f"the stack did not come up: {summary()}"
+            start("go2_bridge_node", "sim_node")
 
             # Stand: the driver's stand-up arms the bridge, which ramps its gains in; the sim holds the
             # robot at the start pose until the first LowCmd.
@@ -162,7 +190,7 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
 
             # Walk.
             watcher.speed = SPEED
-            t_walk = time.monotonic()
+            t_walk = report["_t_walk"] = time.monotonic()
             walked = watcher.spin_until(lambda: watcher.odom.x - start.x >= DISTANCE or watcher.fallen(),
                                         WALK_WALL_LIMIT, alive)
             pos = watcher.odom
