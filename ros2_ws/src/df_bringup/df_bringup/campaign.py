@@ -170,27 +170,49 @@ def sweep_markdown(results, command: str, wall_s: float, push_force: float) -> s
     return "\n".join(lines) + "\n"
 
 
-def plot_success(results, path: Path, title: str):
+def success_rates(results):
+    """{(width, gait, duty factor): (successes, trials)} pooled over speeds and seeds."""
+    out = {}
+    for r in results:
+        key = (round(r["beam_width"], 3), r["gait"], r["duty_factor"])
+        ok, n = out.get(key, (0, 0))
+        out[key] = (ok + bool(r.get("success")), n + 1)
+    return out
+
+
+def plot_success(results, path: Path, title: str, reference=None):
+    """Success rate against duty factor: one colour per beam width, solid trot, dashed walk;
+    `reference` {(gait, d): rate} is drawn as black crosses (the paper's hardware)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cells = group(results)
+    rates = success_rates(results)
+    widths = sorted({k[0] for k in rates})
+    colors = plt.cm.viridis(np.linspace(0.0, 0.85, max(len(widths), 1)))
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for w in sorted({k[3] for k in cells}):
-        pts = sorted((k[1], k[0], c.successes / len(c.results)) for k, c in cells.items() if k[3] == w)
-        ax.plot([p[0] for p in pts], [p[2] for p in pts], "o-", label=f"beam {w:.2f} m")
-        for d, g, s in pts:
-            ax.annotate(g[0], (d, s), textcoords="offset points", xytext=(3, 3), fontsize=7)
-    ax.set_xlabel("duty factor (t = trot, w = walk)")
+    for w, color in zip(widths, colors):
+        for gait, style in (("trot", "o-"), ("walk", "s--")):
+            pts = sorted((d, ok / n, n) for (ww, g, d), (ok, n) in rates.items() if ww == w and g == gait)
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], style, color=color,
+                        label=f"{gait}, beam {w:.2f} m ({pts[0][2]} trials/point)")
+    if reference:
+        ref = sorted(reference.items(), key=lambda kv: kv[0][1])
+        ax.plot([k[1] for k, _ in ref], [v for _, v in ref], "kx", ms=9, mew=2, label="paper, Go2 hardware (0.15 m)")
+    ax.set_xlabel("duty factor")
     ax.set_ylabel("success rate")
     ax.set_ylim(-0.05, 1.05)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def paper_reference():
+    return {gd: sum(v.values()) / (5.0 * len(v)) for gd, v in PAPER_TABLE.items()}
 
 
 def draw_top_view(ax, traces, terrain):
@@ -375,7 +397,9 @@ def run_trajectories(out: Path, maps_dir: Path, push_force: float, max_seeds: in
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="df_campaign", description=__doc__.split("\n\n")[0])
-    ap.add_argument("kind", choices=("paper", "sweep", "trajectories"))
+    ap.add_argument("kind", choices=("paper", "sweep", "trajectories", "replot"))
+    ap.add_argument("--from", dest="from_jsonl", default=None,
+                    help="replot: the <stem>_trials.jsonl of an earlier run (rewrites its .md and .png)")
     ap.add_argument("--trials", type=int, default=None, help="seeded trials per cell (paper 5, sweep 3)")
     ap.add_argument("--ros", action="store_true", help="run every trial through the ROS nodes (records bags)")
     ap.add_argument("--jobs", type=int, default=None, help="trials at once (fast path; default 2)")
@@ -399,6 +423,19 @@ def main(argv=None):
         return run_trajectories(out, root / "maps", 30.0 if a.push_force is None else a.push_force,
                                 max(1, a.max_seeds), command)
     push_force = 25.0 if a.push_force is None else a.push_force
+    if a.kind == "replot":
+        if not a.from_jsonl:
+            ap.error("replot needs --from <stem>_trials.jsonl")
+        src = Path(a.from_jsonl)
+        results = [json.loads(line) for line in src.read_text().splitlines() if line.strip()]
+        stem = src.name[:-len("_trials.jsonl")]
+        # The run's own command and wall time, from the report it wrote.
+        import re
+        old_md = (src.parent / f"{stem}.md").read_text() if (src.parent / f"{stem}.md").is_file() else ""
+        m_cmd = re.search(r"Command: `([^`]*)`", old_md)
+        m_wall = re.search(r"in ([0-9.]+) min wall", old_md)
+        return write_results(stem.split("_")[0], stem, src.parent, results, m_cmd.group(1) if m_cmd else command,
+                             float(m_wall.group(1)) * 60 if m_wall else None, push_force)
     trials = a.trials or (5 if a.kind == "paper" else 3)
     jobs = a.jobs or (1 if a.ros else 2)
     configs = trial_configs(a.kind, trials, push_force, a.speed, root / "maps")
@@ -411,17 +448,25 @@ def main(argv=None):
     wall = time.monotonic() - t0
     stem = f"{a.kind}{'_ros' if a.ros else ''}{'_' + '_'.join(sorted(a.gaits)).replace(':', '') if a.gaits else ''}"
     (out / f"{stem}_trials.jsonl").write_text("".join(json.dumps(r, default=float) + "\n" for r in results))
-    if a.kind == "paper":
+    return write_results(a.kind, stem, out, results, command, wall, push_force)
+
+
+def write_results(kind, stem, out: Path, results, command: str, wall, push_force: float) -> int:
+    """<stem>.md and <stem>_success.png from the trials' results (wall None: kept from the .md)."""
+    if wall is None:
+        wall = sum(r.get("wall_s") or 0.0 for r in results)
+    if kind == "paper":
         md = paper_markdown(results, command, wall)
-        plot_success(results, out / f"{stem}_success.png", "Paper table in sim: success rate vs duty factor (0.15 m)")
+        plot_success(results, out / f"{stem}_success.png",
+                     "Paper table in sim: success rate vs duty factor (0.15 m, pooled over 0.3-0.5 m/s)",
+                     reference=paper_reference())
     else:
         md = sweep_markdown(results, command, wall, push_force)
         plot_success(results, out / f"{stem}_success.png",
                      f"Success vs duty factor per beam width, lateral pushes up to {push_force:g} N")
     (out / f"{stem}.md").write_text(md)
     print(md)
-    print(f"wrote {out / (stem + '.md')}, {out / (stem + '_success.png')}, {out / (stem + '_trials.jsonl')} "
-          f"in {wall / 60:.1f} min", file=sys.stderr)
+    print(f"wrote {out / (stem + '.md')}, {out / (stem + '_success.png')} ({len(results)} trials)", file=sys.stderr)
     return 0
 
 
