@@ -118,6 +118,7 @@ class Watcher:
 
 @pytest.mark.dds
 @pytest.mark.closed_loop
+@pytest.mark.realtime
 @pytest.mark.timeout(150)
 def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(monkeypatch, tmp_path):
     ros_domain, dds_domain = domains()
@@ -183,19 +184,20 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
             assert watcher.spin_until(lambda: any(m.startswith("walk") for m in watcher.driver_messages) or
                                       watcher.fallen(), 15.0, alive), f"the driver never walked: {summary()}"
             watcher.spin(0.5)
-            start = watcher.odom
-            report.update(stand_wall_s=round(time.monotonic() - t_armed, 1), stand_height_m=round(start.z, 3))
+            origin = watcher.odom
+            assert origin is not None, f"no /odom from the sim: {summary()}"
+            report.update(stand_wall_s=round(time.monotonic() - t_armed, 1), stand_height_m=round(origin.z, 3))
             assert not watcher.fallen(), f"fell while standing up: {summary()}"
-            assert start.z >= STAND_HEIGHT_MIN, f"not standing: {summary()}"
+            assert origin.z >= STAND_HEIGHT_MIN, f"not standing: {summary()}"
 
             # Walk.
             watcher.speed = SPEED
             t_walk = report["_t_walk"] = time.monotonic()
-            walked = watcher.spin_until(lambda: watcher.odom.x - start.x >= DISTANCE or watcher.fallen(),
+            walked = watcher.spin_until(lambda: watcher.odom.x - origin.x >= DISTANCE or watcher.fallen(),
                                         WALK_WALL_LIMIT, alive)
             pos = watcher.odom
-            report.update(walk_wall_s=round(time.monotonic() - t_walk, 1), distance_m=round(pos.x - start.x, 3),
-                          lateral_drift_m=round(pos.y - start.y, 3), height_m=round(pos.z, 3))
+            report.update(walk_wall_s=round(time.monotonic() - t_walk, 1), distance_m=round(pos.x - origin.x, 3),
+                          lateral_drift_m=round(pos.y - origin.y, 3), height_m=round(pos.z, 3))
             text = summary()
             print("bridge full stack:", text.split("\n")[0])
             assert not watcher.fallen(), f"fell: {text}"

@@ -36,7 +36,8 @@ planner_node:
     velocity_feedback_gain: 0.18    # k in k (v - v_cmd) [s], about sqrt(h / g)
     reach_fraction: 0.9             # fraction of thigh + calf a stance leg may extend to
     continuity_weight: 0.5          # preference for the previous foothold when projecting (< 1)
-    stance_width_on_beam: 0.05      # feet at +-this from the beam axis [m] (design.md: 0.05 best)
+    stance_width_on_beam: 0.05       # [m] narrowest beam stance: feet at +-this from the axis (design.md: 0.05 best on 0.15 m)
+    beam_stance_margin: 0.003        # [m] a wider beam: feet as far out as it allows less this (beyond foot_radius)
     beam_edge_margin: 0.0           # extra clearance to a beam's long edges beyond foot_radius [m]
     beam_approach_distance: 0.3     # before/after a beam, stance and body blend towards its axis [m]
     beam_capture_distance: 0.25     # a body/foot this close to a beam's axis is "on the beam" [m]

@@ -4,9 +4,12 @@
    the SRDF standing pose, rotated by the reference yaw), plus v_ref T_stance / 2 (which puts the
    foot under the hip at mid-stance), plus the capture-point / Raibert feedback k (v - v_cmd)
    (measured minus commanded world velocity, now).
-2. On or near a beam (df_planner.beams weight w): the lateral target blends to
-   axis +- stance_width_on_beam (+ the lateral feedback), and over the beam itself it is clipped to
-   what the beam allows, [y_min + r + margin, y_max - r - margin].
+2. On or near a beam (df_planner.beams weight w): the lateral target blends to axis +- the beam
+   stance half-width (+ the lateral feedback), and over the beam itself it is clipped to what the
+   beam allows, [y_min + r + margin, y_max - r - margin]. The beam stance half-width is as wide as
+   the beam allows less beam_stance_margin, never wider than the nominal stance nor narrower than
+   stance_width_on_beam (which a narrower beam's clip then narrows further): 0.05 m on the 0.15 m
+   beam (design.md), the nominal stance on a wide one.
 3. Reach: the target is kept within reach_radius of the hip at mid-stance.
 4. Terrain: if the foot does not fit there (df_planner.terrain_raster clearance < foot radius), it
    is projected onto the nearest safe point within reach, near-ties going to the previous plan's
@@ -53,6 +56,7 @@ class FootholdPlanner:
         self.k = params.velocity_feedback_gain
         self.stance_width = params.stance_width_on_beam
         self.edge_margin = params.beam_edge_margin
+        self.stance_margin = params.beam_stance_margin
         self.r = params.foot_radius
         self.reach = geometry.reach_radius
         self.continuity_weight = params.continuity_weight
@@ -78,7 +82,7 @@ class FootholdPlanner:
         if self.beams.beams:
             w, axis = self.beams.weight_at(ax, ym)
             if w > 0.0:
-                y_beam = axis + self._side[leg] * self.stance_width + self.k * ey
+                y_beam = axis + self._side[leg] * self._beam_stance(ax, axis, abs(oy)) + self.k * ey
                 ay = w * y_beam + (1.0 - w) * ay
                 beam = self.beams.beam_under(ax, ay)
                 if beam is not None:
@@ -88,6 +92,13 @@ class FootholdPlanner:
                     ay = min(max(ay, lo), hi) if lo <= hi else beam.axis_y
                     beam_clipped = abs(ay - wanted) > CLIP_TOLERANCE
         return FootholdTarget((ax, ay), centre, beam_clipped)
+
+    def _beam_stance(self, x: float, axis: float, nominal: float) -> float:
+        beam = self.beams.beam_under(x, axis)
+        if beam is None:
+            return self.stance_width
+        room = 0.5 * (beam.y_max - beam.y_min) - self.r - self.edge_margin - self.stance_margin
+        return max(self.stance_width, min(nominal, room))
 
     def place(self, target: FootholdTarget, prefer=None, liftoff=None) -> Foothold:
         """Steps 3-4. `prefer`: the previous plan's foothold for the same swing; `liftoff`: where

@@ -52,7 +52,8 @@ class PlannerParameters:
     velocity_feedback_gain: float = 0.18  # [s] k in k (v - v_cmd); about sqrt(h / g) for the Go2
     reach_fraction: float = 0.9           # fraction of the thigh + calf length a stance leg may extend to
     continuity_weight: float = 0.5        # preference for the previous foothold when projecting (< 1)
-    stance_width_on_beam: float = 0.05    # [m] feet at +-this from the beam axis (design.md: 0.05 best)
+    stance_width_on_beam: float = 0.05    # [m] narrowest beam stance: feet at +-this from the axis (design.md: 0.05 best on 0.15 m)
+    beam_stance_margin: float = 0.003     # [m] a wider beam: feet as far out as it allows less this (beyond foot_radius)
     beam_edge_margin: float = 0.0         # [m] extra clearance to the beam's long edges beyond foot_radius
     beam_approach_distance: float = 0.3   # [m] before/after a beam, stance and body blend towards its axis
     beam_capture_distance: float = 0.25   # [m] only a body/foot this close to a beam's axis is "on the beam"
@@ -86,6 +87,7 @@ class PlannerParameters:
         _check_number("continuity_weight", self.continuity_weight, 0.0, 1.0, hi_open=True)
         _check_number("stance_width_on_beam", self.stance_width_on_beam, 0.0, 0.3)
         _check_number("beam_edge_margin", self.beam_edge_margin, 0.0, 0.1)
+        _check_number("beam_stance_margin", self.beam_stance_margin, 0.0, 0.1)
         _check_number("beam_approach_distance", self.beam_approach_distance, 0.0, 2.0)
         _check_number("beam_capture_distance", self.beam_capture_distance, 0.0, 2.0)
         _check_number("swing_apex_height", self.swing_apex_height, 0.0, 0.3)
