@@ -3,6 +3,7 @@ dataclass, printed once at start-up, diagnostics reported once per change, and a
 stops cleanly on SIGINT. Imports rclpy; the cores never import this module."""
 
 import dataclasses
+import re
 import sys
 
 import numpy as np
@@ -41,6 +42,7 @@ def log_parameters(node):
 
 
 OK, WARN, ERROR = 0, 1, 2
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
 class DiagnosticsReporter:
@@ -58,7 +60,9 @@ class DiagnosticsReporter:
     def report(self, level: int, message: str, values=None, stamp=None):
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-        key = (level, message)
+        # Numbers change every tick ("forces are 0.07 s old"): log when the level or the wording
+        # changes, not every time a figure in it does.
+        key = (level, _NUMBER.sub("#", message))
         if key != self._last:
             # rclpy binds a logging call site to one severity, so each level has its own line.
             log = self._node.get_logger()
