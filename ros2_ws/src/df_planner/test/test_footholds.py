@@ -129,6 +129,22 @@ def test_velocity_error_moves_the_foothold_by_the_feedback_gain(beam_map, go2_mo
     np.testing.assert_allclose(b.foothold[:, 0] - a.foothold[:, 0], k * 0.1, atol=1e-9)
 
 
+@pytest.mark.parametrize("width, half_stance", [(0.20, 0.075), (0.30, 0.125)])
+def test_a_wider_beam_gets_a_wider_stance_up_to_the_nominal_one(width, half_stance, go2_model, make_state):
+    """As wide as the beam allows less beam_stance_margin (3 mm beyond the foot radius), never
+    wider than the nominal stance: the beam's width is what the feet can use."""
+    terrain = parse_map(beam_map_data(width), f"beam_{width}")
+    params = PlannerParameters(gait="trot", duty_factor=0.5)
+    planner = FootstepPlanner(terrain, params, go2_model)
+    plans = _walk_straight(planner, make_state)
+    ys = np.array([p.foothold[:, 1] for p in plans[10:]])
+    nominal = np.abs(planner.geometry.nominal_foot_offsets[:, 1]).min()
+    expected = min(nominal, width / 2 - R - params.beam_stance_margin)
+    assert expected == pytest.approx(half_stance, abs=1e-9) or expected == pytest.approx(nominal)
+    np.testing.assert_allclose(np.abs(ys), expected, atol=1e-9)
+    assert planner.clipped_footholds == 0
+
+
 def test_a_narrow_beam_clips_the_stance_width_and_counts_each_clipped_foothold(go2_model, make_state):
     terrain = parse_map(beam_map_data(0.10), "beam_0.10")
     planner = FootstepPlanner(terrain, PlannerParameters(gait="trot", duty_factor=0.5), go2_model)
