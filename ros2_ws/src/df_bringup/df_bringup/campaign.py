@@ -181,7 +181,7 @@ def success_rates(results):
 
 
 def plot_success(results, path: Path, title: str, reference=None):
-    """Success rate against duty factor: one colour per beam width, solid trot, dashed walk;
+    """Success rate against duty factor, one panel per beam width, solid trot, dashed walk;
     `reference` {(gait, d): rate} is drawn as black crosses (the paper's hardware)."""
     import matplotlib
     matplotlib.use("Agg")
@@ -189,24 +189,27 @@ def plot_success(results, path: Path, title: str, reference=None):
 
     rates = success_rates(results)
     widths = sorted({k[0] for k in rates})
-    colors = plt.cm.viridis(np.linspace(0.0, 0.85, max(len(widths), 1)))
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for w, color in zip(widths, colors):
-        for gait, style in (("trot", "o-"), ("walk", "s--")):
+    fig, axes = plt.subplots(1, len(widths), figsize=(max(6.4, 2.7 * len(widths)), 3.6), sharey=True,
+                             squeeze=False)
+    for ax, w in zip(axes[0], widths):
+        for gait, style, color in (("trot", "o-", "tab:blue"), ("walk", "s--", "tab:orange")):
             pts = sorted((d, ok / n, n) for (ww, g, d), (ok, n) in rates.items() if ww == w and g == gait)
             if pts:
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], style, color=color,
-                        label=f"{gait}, beam {w:.2f} m ({pts[0][2]} trials/point)")
-    if reference:
-        ref = sorted(reference.items(), key=lambda kv: kv[0][1])
-        ax.plot([k[1] for k, _ in ref], [v for _, v in ref], "kx", ms=9, mew=2, label="paper, Go2 hardware (0.15 m)")
-    ax.set_xlabel("duty factor")
-    ax.set_ylabel("success rate")
-    ax.set_ylim(-0.05, 1.05)
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+                        label=f"{gait} ({pts[0][2]} trials/point)")
+        if reference and w == 0.15:
+            ref = sorted(reference.items(), key=lambda kv: kv[0][1])
+            ax.plot([k[1] for k, _ in ref], [v for _, v in ref], "kx", ms=9, mew=2, label="paper, Go2 hardware")
+        ax.set_title(f"beam {w:.2f} m", fontsize=9)
+        ax.set_xlabel("duty factor")
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate")
+    handles = {h.get_label(): h for ax in axes[0] for h in ax.get_lines()}
+    fig.suptitle(title, fontsize=10, y=0.98)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="upper center", bbox_to_anchor=(0.5, 0.91),
+               ncol=3, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.82))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -453,6 +456,7 @@ def main(argv=None):
 
 def write_results(kind, stem, out: Path, results, command: str, wall, push_force: float) -> int:
     """<stem>.md and <stem>_success.png from the trials' results (wall None: kept from the .md)."""
+    push_force = max([float(r.get("push_force") or 0.0) for r in results] + [0.0]) or push_force
     if wall is None:
         wall = sum(r.get("wall_s") or 0.0 for r in results)
     if kind == "paper":
