@@ -32,6 +32,22 @@ def node_executable(package: str, executable: str) -> Path:
                             "run scripts/setup.sh and source scripts/env.sh")
 
 
+def node_argv(package: str, executable: str, *params: str, module: str = None) -> list:
+    """The command line of a node with `-p name:=value` parameters: its installed executable, or
+    `python -m <module>` (default <package>.<executable>) when the workspace was not rebuilt since
+    the entry point was added."""
+    import sys
+
+    try:
+        argv = [str(node_executable(package, executable))]
+    except FileNotFoundError:
+        argv = [sys.executable, "-m", module or f"{package}.{executable}"]
+    argv.append("--ros-args")
+    for p in params:
+        argv += ["-p", p]
+    return argv
+
+
 class ManagedProcess:
     """A child process in its own session, with output to a log file; `stop()` sends SIGINT,
     waits, then kills the whole group. Use as a context manager so it ends even when a test fails."""

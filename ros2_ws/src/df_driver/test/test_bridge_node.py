@@ -23,7 +23,7 @@ pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)"
 
 from df_common import msg_conversions as conv  # noqa: E402
 from df_common.conventions import JOINT_NAMES  # noqa: E402
-from df_common.process_testing import ManagedProcess, loopback_env, node_executable, wait_until  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_argv, wait_until  # noqa: E402
 from df_common.types import MODE_DAMPING, MODE_STAND_UP, MODE_WALK, LegCommand, RobotState  # noqa: E402
 from df_driver.unitree.dds import DdsParameters  # noqa: E402
 from df_sim.unitree_dds import SimulatedGo2Dds  # noqa: E402
@@ -33,14 +33,7 @@ STATE_Q = np.tile([0.05, 0.8, -1.5], 4) + np.arange(12) * 0.001   # distinct per
 
 
 def bridge_argv(*params):
-    try:
-        argv = [str(node_executable("df_driver", "go2_bridge_node"))]
-    except FileNotFoundError:                       # workspace not rebuilt since the entry point was added
-        argv = [sys.executable, "-m", "df_driver.go2_bridge_node"]
-    argv += ["--ros-args"]
-    for p in params:
-        argv += ["-p", p]
-    return argv
+    return node_argv("df_driver", "go2_bridge_node", *params)
 
 
 def ids():

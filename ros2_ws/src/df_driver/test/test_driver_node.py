@@ -4,7 +4,6 @@ is effective at the next state; a mode refused says why; /diagnostics says what 
 Loopback DDS in a domain of this run's own."""
 
 import os
-import sys
 import time
 
 import numpy as np
@@ -15,7 +14,7 @@ pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)"
 
 from df_common import msg_conversions as conv  # noqa: E402
 from df_common.go2_model import load_pinocchio_model  # noqa: E402
-from df_common.process_testing import ManagedProcess, loopback_env, node_executable, wait_until  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_argv, wait_until  # noqa: E402
 from df_common.types import MODE_DAMPING, MODE_STAND_UP  # noqa: E402
 
 from df_driver.scenarios import robot_state  # noqa: E402
@@ -24,14 +23,7 @@ pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
 
 
 def driver_argv(*params):
-    try:
-        argv = [str(node_executable("df_driver", "driver_node"))]
-    except FileNotFoundError:
-        argv = [sys.executable, "-m", "df_driver.driver_node"]
-    argv += ["--ros-args"]
-    for p in params:
-        argv += ["-p", p]
-    return argv
+    return node_argv("df_driver", "driver_node", *params)
 
 
 def test_driver_node_answers_each_state_and_takes_mode_requests(tmp_path):

@@ -3,7 +3,6 @@ stamped with it, nothing for a NaN or stale plan (the diagnostics say why), clea
 Needs the built workspace (scripts/setup.sh; source scripts/env.sh)."""
 
 import os
-import sys
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)")
 
 from df_common import msg_conversions as conv  # noqa: E402
-from df_common.process_testing import ManagedProcess, loopback_env, node_executable, wait_until  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_argv, wait_until  # noqa: E402
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(120)]
 
@@ -20,14 +19,7 @@ TICK = 0.002
 
 
 def mpc_argv(*params):
-    try:
-        argv = [str(node_executable("df_mpc", "mpc_node"))]
-    except FileNotFoundError:
-        argv = [sys.executable, "-m", "df_mpc.mpc_node"]
-    argv += ["--ros-args"]
-    for p in params:
-        argv += ["-p", p]
-    return argv
+    return node_argv("df_mpc", "mpc_node", *params)
 
 
 def test_mpc_node_answers_each_mpc_tick_and_refuses_bad_plans(tmp_path, body, standing_problem):

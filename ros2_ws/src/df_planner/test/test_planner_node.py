@@ -3,7 +3,6 @@ stamped with its state, /cmd_vel (stale and NaN ones), and run-time gait paramet
 the reason when out of range, effective at the next cycle boundary)."""
 
 import os
-import sys
 import time
 
 import numpy as np
@@ -13,7 +12,7 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)")
 
 from df_common import msg_conversions as conv  # noqa: E402
-from df_common.process_testing import ManagedProcess, loopback_env, node_executable, wait_until  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_argv, wait_until  # noqa: E402
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(120)]
 
@@ -21,14 +20,7 @@ TICK = 0.002
 
 
 def planner_argv(*params):
-    try:
-        argv = [str(node_executable("df_planner", "planner_node"))]
-    except FileNotFoundError:
-        argv = [sys.executable, "-m", "df_planner.planner_node"]
-    argv += ["--ros-args"]
-    for p in params:
-        argv += ["-p", p]
-    return argv
+    return node_argv("df_planner", "planner_node", *params)
 
 
 def test_planner_node_plans_each_mpc_tick_and_takes_gait_changes(tmp_path, maps_dir, make_state):

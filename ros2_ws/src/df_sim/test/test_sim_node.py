@@ -4,7 +4,6 @@ answers its last state, reports a stalled stack and steps on with damping, resta
 
 import os
 import random
-import sys
 import time
 from pathlib import Path
 
@@ -13,21 +12,14 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("df_msgs.msg")
 
-from df_common.process_testing import ManagedProcess, loopback_env, node_executable  # noqa: E402
+from df_common.process_testing import ManagedProcess, loopback_env, node_argv  # noqa: E402
 
 BEAM = Path(__file__).resolve().parents[4] / "maps" / "beam_0.15.yaml"
 TICK_NS = 2_000_000
 
 
 def _sim_argv(*params):
-    try:
-        argv = [node_executable("df_sim", "sim_node")]
-    except FileNotFoundError:
-        argv = [sys.executable, "-m", "df_sim.sim_node"]
-    argv += ["--ros-args", "-p", f"map:={BEAM}"]
-    for p in params:
-        argv += ["-p", p]
-    return argv
+    return node_argv("df_sim", "sim_node", f"map:={BEAM}", *params)
 
 
 class _Tester:
