@@ -5,8 +5,8 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-43}"
-mkdir -p docs/results
-plot=docs/results/demo_trial.png
+mkdir -p bags
+plot=bags/demo_trial.png
 echo "df-stack demo: Go2 in MuJoCo, trot d=0.75 at 0.4 m/s over maps/beam_0.15.yaml (ROS nodes, synchronous sim)"
 df_trial --map maps/beam_0.15.yaml --gait trot --duty-factor 0.75 --speed 0.4 --seed 0 --plot "$plot" --json > /tmp/df_demo_result.json
 python - /tmp/df_demo_result.json <<'PY'
