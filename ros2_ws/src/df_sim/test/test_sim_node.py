@@ -130,6 +130,9 @@ def test_synchronous_sim_steps_only_on_answers_stalls_visibly_and_resets(tester,
             arrivals.append(len(tester.states) - n)
         steps = [b - a for a, b in zip(answered[100:], answered[101:])]
         assert steps == [TICK_NS] * len(steps)
+        # The answering process receives state at 500 Hz of sim time (>= 400 Hz asked for).
+        state_rate = (len(answered) - 1) / ((answered[-1] - answered[0]) * 1e-9)
+        assert state_rate >= 400.0, state_rate
         assert arrivals[100:] == [1] * 50
         # No answer: nothing moves (within the timeout) ...
         waiting = _ns(tester.states[-1])
