@@ -86,6 +86,15 @@ class ManagedProcess:
             time.sleep(0.05)
         return False
 
+    def stop_cleanly(self, timeout: float = 10.0) -> str:
+        """Stop with SIGINT and check, as a test does, that the process exited 0 without a
+        traceback or an "[error]" line; returns its output."""
+        rc = self.stop(timeout)
+        out = self.output()
+        assert rc == 0, f"{self.name} exited with {rc} after SIGINT:\n{out}"
+        assert "Traceback" not in out and "[error]" not in out, out
+        return out
+
     def stop(self, timeout: float = 10.0) -> int:
         """SIGINT, then SIGTERM, then SIGKILL to the process group; returns the exit code."""
         for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):

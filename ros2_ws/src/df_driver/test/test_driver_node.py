@@ -97,10 +97,7 @@ def test_driver_node_answers_each_state_and_takes_mode_requests(tmp_path):
             assert wait_until(lambda: (rclpy.spin_once(node, timeout_sec=0.01),
                                        any("damping" in s.message for d in diagnostics for s in d.status))[1], 5)
             assert proc.alive()
-            rc = proc.stop()
-        out = proc.log_path.read_text(errors="replace")
-        assert rc == 0, out
-        assert "Traceback" not in out and "[error]" not in out, out
+            proc.stop_cleanly()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -170,10 +167,7 @@ def test_synchronous_driver_waits_for_the_plan_and_forces_the_loop_timing_names(
             send_mpc(80 * tick)
             assert answered(81 * tick, 10), proc.output()
             assert commands[round(81 * tick, 6)].mode == MODE_WALK
-            rc = proc.stop()
-        out = proc.log_path.read_text(errors="replace")
-        assert rc == 0, out
-        assert "Traceback" not in out and "[error]" not in out, out
+            proc.stop_cleanly()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -92,10 +92,7 @@ def test_mpc_node_answers_each_mpc_tick_and_refuses_bad_plans(tmp_path, body, st
             assert spin_until(lambda: said("s old (max 0.100): no forces published"), 10), proc.output()
             assert max(forces) == 0.024
             assert proc.alive()
-            rc = proc.stop()
-        out = proc.log_path.read_text(errors="replace")
-        assert rc == 0, out
-        assert "Traceback" not in out and "[error]" not in out, out
+            proc.stop_cleanly()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

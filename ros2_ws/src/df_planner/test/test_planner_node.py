@@ -152,10 +152,7 @@ def test_planner_node_plans_each_mpc_tick_and_takes_gait_changes(tmp_path, maps_
                 spin_until(lambda: False, 0.002)
             assert spin_until(lambda: said("s old (max 0.50): zero twist"), 10), proc.output()
             assert proc.alive()
-            rc = proc.stop()
-        out = proc.log_path.read_text(errors="replace")
-        assert rc == 0, out
-        assert "Traceback" not in out and "[error]" not in out, out
+            proc.stop_cleanly()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
