@@ -3,24 +3,14 @@
 Defaults are mirrored in config/df_mpc.yaml (key `mpc_node`); docs/mpc.md says where each came from.
 """
 
-import math
 from dataclasses import dataclass
 
 from df_common.conventions import BODY_STATE_FIELDS
+from df_common.validation import check_number as _check_number
 
 # design.md's prototype weights, BODY_STATE_FIELDS order (roll pitch yaw x y z wx wy wz vx vy vz).
 # wx and wy were not named there; 0.01 was chosen by the closed-loop measurement in docs/mpc.md.
 DEFAULT_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 20.0, 50.0, 0.01, 0.01, 0.3, 0.2, 2.0, 0.1)
-
-
-def _check_number(name, value, lo, hi, lo_open=False, hi_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    below = value <= lo if lo_open else value < lo
-    above = value >= hi if hi_open else value > hi
-    if below or above:
-        raise ValueError(f"{name} = {value!r} is outside the allowed range "
-                         f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
 
 
 def _check_int(name, value, lo, hi):

@@ -9,22 +9,10 @@ import math
 from dataclasses import dataclass, fields
 
 from df_common.gait import GAIT_PRESETS, GaitError, make_gait
+from df_common.validation import check_number as _check_number
 
 STAND = "stand"
 GAIT_NAMES = (STAND,) + tuple(sorted(GAIT_PRESETS))
-
-
-def _check_number(name, value, lo, hi, lo_open=False, hi_open=False, integer=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if integer and int(value) != value:
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    below = value <= lo if lo_open else value < lo
-    above = value >= hi if hi_open else value > hi
-    if below or above:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        raise ValueError(f"{name} = {value!r} is outside the allowed range {left}{lo}, {hi}{right}")
 
 
 @dataclass

@@ -1,0 +1,19 @@
+"""Checks of parameter values with the error text every package uses, so that a bad parameter
+always reads the same: "<name> = <value> is outside the allowed range [lo, hi]"."""
+
+import math
+
+
+def check_number(name, value, lo, hi, lo_open=False, hi_open=False, integer=False):
+    """Raise ValueError unless value is a finite number (an integer if asked) within [lo, hi]
+    (open at an end where asked)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    below = value <= lo if lo_open else value < lo
+    above = value >= hi if hi_open else value > hi
+    if below or above:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        raise ValueError(f"{name} = {value!r} is outside the allowed range {left}{lo}, {hi}{right}")
