@@ -11,6 +11,7 @@ go2_bridge_node:
       allow_multicast: "false"       # "false", "spdp" (discovery only) or "true"
       max_participant_index: 20
     rate_hz: 500.0                   # LowCmd rate [Hz]
+    state_rate_hz: 500.0             # /joint_states, /imu/data, /foot_contacts rate [Hz], at most one per LowState
     watchdog_timeout: 0.05           # no leg command for this long -> damping [s]
     watchdog_latch: true             # damping holds until a new stand-up request
     state_timeout: 0.1               # no LowState for this long -> damping [s]

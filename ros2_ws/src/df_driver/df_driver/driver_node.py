@@ -25,7 +25,8 @@ from std_msgs.msg import String
 from df_common import msg_conversions as conv
 from df_common.go2_model import load_pinocchio_model
 from df_common.loop_timing import LoopTiming
-from df_common.node_support import DiagnosticsReporter, declare_dataclass_parameters, log_parameters, run_node
+from df_common.node_support import DiagnosticsReporter, InputLoop, PolledSubscription, \
+    declare_dataclass_parameters, log_parameters, run_node
 from df_common.types import MODE_NAMES
 
 from df_driver.input_selection import InputSelector
@@ -48,7 +49,6 @@ class DriverNode(Node):
         self.diagnostics = DiagnosticsReporter(self, "df_driver: leg controller")   # logs once per change
         self._pending = None              # (StateMessages, RobotState or None, wall time it came)
         self._input_note = ""             # a plan/forces/state message that did not convert, a timeout
-        self._last_status = None
         self._tick_ms = deque(maxlen=1000)
         self._commands = 0
 
@@ -57,12 +57,23 @@ class DriverNode(Node):
         # behind skips to it instead of working through a queue of old states.
         state_qos = reliable if cfg.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_command = self.create_publisher(LegCommandMsg, "/leg_command", reliable)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, state_qos)
-        self.create_subscription(Odometry, "/odom", self._on_odom, state_qos)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
-        self.create_subscription(PlanMsg, "/plan", self._on_plan, reliable)
-        self.create_subscription(MpcForces, "/mpc/forces", self._on_forces, reliable)
-        self.create_subscription(String, "/driver/mode", self._on_mode_topic, reliable)
+        # States, plans, forces and mode requests are taken by the node's own loop; the service,
+        # parameters and the timers are served every 20 ms by an executor.
+        self.loop = InputLoop(self)
+        self.loop.subscribe(JointState, "/joint_states", self._on_joint_states, state_qos)
+        if cfg.match_stamps:
+            self._polled = ()
+            self.loop.subscribe(Odometry, "/odom", self._on_odom, state_qos)
+            self.loop.subscribe(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
+        else:
+            # Each joint state is a state with the newest odometry and contacts: those are taken when
+            # it comes rather than each costing a callback of their own.
+            self._polled = ((PolledSubscription(self, Odometry, "/odom", state_qos), self.sync.add_odom),
+                            (PolledSubscription(self, FootContacts, "/foot_contacts", state_qos),
+                             self.sync.add_foot_contacts))
+        self.loop.subscribe(PlanMsg, "/plan", self._on_plan, reliable)
+        self.loop.subscribe(MpcForces, "/mpc/forces", self._on_forces, reliable)
+        self.loop.subscribe(String, "/driver/mode", self._on_mode_topic, reliable)
         self.create_service(SetMode, "/driver/set_mode", self._on_set_mode)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.diagnostics_period, self._report, clock=steady)
@@ -71,6 +82,10 @@ class DriverNode(Node):
 
     # --- inputs ----------------------------------------------------------------------------------
     def _on_joint_states(self, msg):
+        for polled, add in self._polled:
+            taken = polled.take_latest()
+            if taken is not None:
+                add(conv.time_from_msg(taken[0].header.stamp), taken[0])
         self._state(self.sync.add_joint_state(conv.time_from_msg(msg.header.stamp), msg))
 
     def _on_odom(self, msg):
@@ -136,10 +151,7 @@ class DriverNode(Node):
         cmd.t = messages.stamp            # the command answers exactly this state's stamp
         self.pub_command.publish(conv.leg_command_to_msg(cmd))
         self._commands += 1
-        st = self.controller.status
-        key = (st.mode, st.requested, st.reason, st.level)
-        if key != self._last_status:
-            self._last_status = key
+        if self.diagnostics.is_news(*self._headline()):
             self._report()
 
     # --- modes -----------------------------------------------------------------------------------
@@ -156,20 +168,26 @@ class DriverNode(Node):
         return response
 
     # --- diagnostics -----------------------------------------------------------------------------
-    def _report(self):
+    def _headline(self):
+        """(level, message) of the current status."""
         st = self.controller.status
         level = st.level
-        requested = MODE_NAMES.get(st.requested, str(st.requested))
         if self._commands == 0:
             message = f"waiting for {self.sync.waiting_for or 'the first robot state'}"
         else:
             message = f"{st.mode_name}: {st.reason}" if st.reason else st.mode_name
             if st.requested != st.mode and not st.reason:
-                message += f" (requested {requested})"
+                message += f" (requested {MODE_NAMES.get(st.requested, str(st.requested))})"
         if self._input_note:
             level = max(level, LEVEL_WARN)
             message += f"; {self._input_note}"
-            self._input_note = ""         # reported once; set again if it recurs
+        return level, message
+
+    def _report(self):
+        st = self.controller.status
+        requested = MODE_NAMES.get(st.requested, str(st.requested))
+        level, message = self._headline()
+        self._input_note = ""             # reported once; set again if it recurs
         ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
         self.diagnostics.report(level, message, {
             "mode": st.mode_name,
@@ -186,7 +204,7 @@ class DriverNode(Node):
 
 
 def main(args=None):
-    raise SystemExit(run_node(DriverNode, args))
+    raise SystemExit(run_node(DriverNode, args, run=lambda node: node.loop.spin()))
 
 
 if __name__ == "__main__":

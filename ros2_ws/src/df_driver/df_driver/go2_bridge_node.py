@@ -1,9 +1,10 @@
 """go2_bridge_node: the real Go2 (or df_sim with interface unitree_dds) in place of df_sim's ROS side.
 
-ROS side:  /leg_command (df_msgs/LegCommand) in; /joint_states, /imu/data, /foot_contacts out;
-           /odom (motion capture, nav_msgs/Odometry) watched for freshness only (the bridge does
-           not publish /odom); /e_stop (std_msgs/Bool, true = stop) and /bridge/e_stop
-           (std_srvs/Trigger): soft e-stop, latched until restart; /diagnostics.
+ROS side:  /leg_command (df_msgs/LegCommand) in; /joint_states, /foot_contacts and (while it
+           has subscribers) /imu/data out at up to state_rate_hz, one per LowState; /odom (motion
+           capture, nav_msgs/Odometry) watched for freshness only, taken at each diagnostics report
+           (the bridge does not publish /odom); /e_stop (std_msgs/Bool, true = stop) and
+           /bridge/e_stop (std_srvs/Trigger): soft e-stop, latched until restart; /diagnostics.
 Robot side: CycloneDDS 0.10 on the configured interface and domain, rt/lowcmd out at rate_hz,
            rt/lowstate in (raw samples through df_driver.unitree.codec).
 All logic and safety rules are in df_driver.unitree.bridge_core; this node only wires it up.
@@ -23,8 +24,8 @@ from std_srvs.srv import Trigger
 import numpy as np
 
 from df_common import msg_conversions as conv
-from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, declare_dataclass_parameters, \
-    log_parameters, run_node
+from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, InputLoop, PolledSubscription, \
+    declare_dataclass_parameters, log_parameters, run_node
 from df_common.rotations import quat_to_matrix
 from df_common.types import RobotState
 from df_driver.unitree.bridge_core import ACTIVE, DAMPING, E_STOP, WAITING_FOR_STATE, BridgeParameters, \
@@ -56,9 +57,12 @@ class Go2BridgeNode(Node):
         self.pub_imu = self.create_publisher(Imu, "/imu/data", 10)
         self.pub_contacts = self.create_publisher(FootContacts, "/foot_contacts", 10)
         fast = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(LegCommandMsg, "/leg_command", self._on_leg_command, fast)
-        self.create_subscription(Odometry, "/odom", self._on_odom, fast)
-        self.create_subscription(Bool, "/e_stop", self._on_e_stop_topic, 10)
+        # /leg_command (500 Hz) and /e_stop are taken by the node's own loop; the e-stop service and
+        # the diagnostics timer are served every 20 ms by an executor.
+        self.loop = InputLoop(self)
+        self.loop.subscribe(LegCommandMsg, "/leg_command", self._on_leg_command, fast)
+        self._odom = PolledSubscription(self, Odometry, "/odom", fast)   # its age only, read at each report
+        self.loop.subscribe(Bool, "/e_stop", self._on_e_stop_topic, 10)
         self.create_service(Trigger, "/bridge/e_stop", self._on_e_stop_service)
         self.diagnostics = DiagnosticsReporter(self, "go2_bridge")
         self.create_timer(0.5, self._report)
@@ -75,6 +79,10 @@ class Go2BridgeNode(Node):
     # --- robot side (threads) ---------------------------------------------------------------
 
     def _state_loop(self):
+        # Every LowState is checked (the safety rules need each); the ROS side gets at most
+        # state_rate_hz of them. 10 % slack: a LowState a little early still counts for its period.
+        min_gap = 0.9 / self.params.state_rate_hz
+        last_published = -float("inf")
         while self._running:
             if not self.channel.wait(0.1):
                 continue
@@ -82,7 +90,10 @@ class Go2BridgeNode(Node):
             with self._lock:
                 for sample in self.channel.take():
                     measured = self.core.on_low_state(time.monotonic(), sample) or measured
+            if measured is not None and measured.t - last_published < min_gap:
+                continue
             if measured is not None and self._running:
+                last_published = measured.t
                 try:
                     self._publish_state(measured)
                 except RCLError:
@@ -124,7 +135,8 @@ class Go2BridgeNode(Node):
                            joint_positions=m.joint_positions, joint_velocities=m.joint_velocities,
                            foot_contact=m.foot_contact, foot_forces=forces)
         self.pub_joints.publish(conv.joint_state_msg(state, effort=m.joint_torques))
-        self.pub_imu.publish(conv.imu_msg(state, m.accelerometer))
+        if self.pub_imu.get_subscription_count():   # nothing in the stack reads it; a recorder may
+            self.pub_imu.publish(conv.imu_msg(state, m.accelerometer))
         self.pub_contacts.publish(conv.foot_contacts_msg(state))
 
     # --- ROS side ---------------------------------------------------------------------------
@@ -133,9 +145,6 @@ class Go2BridgeNode(Node):
         cmd = conv.leg_command_from_msg(msg)
         with self._lock:
             self.core.on_leg_command(time.monotonic(), cmd)
-
-    def _on_odom(self, _msg):
-        self._last_odom = time.monotonic()
 
     def _on_e_stop_topic(self, msg):
         if msg.data:
@@ -163,6 +172,10 @@ class Go2BridgeNode(Node):
             d = self.params.dds
             message = (f"no LowState from the Go2 yet: check interface {d.interface}, domain {d.domain_id}, "
                        f"peers {list(d.peers)}, and that the robot is on")
+        taken = self._odom.take_latest()
+        if taken is not None:
+            received_ns = taken[1] or time.time_ns()
+            self._last_odom = time.monotonic() - max(0.0, (time.time_ns() - received_ns) * 1e-9)
         odom_age = None if self._last_odom is None else time.monotonic() - self._last_odom
         values["odom_age_s"] = "never" if odom_age is None else f"{odom_age:.3f}"
         if state == ACTIVE and (odom_age is None or odom_age > ODOM_STALE_S):
@@ -191,7 +204,7 @@ class Go2BridgeNode(Node):
 
 
 def main(args=None):
-    return run_node(Go2BridgeNode, args=args)
+    return run_node(Go2BridgeNode, args=args, run=lambda node: node.loop.spin())
 
 
 if __name__ == "__main__":

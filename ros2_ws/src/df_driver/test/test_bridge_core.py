@@ -226,6 +226,7 @@ def test_bad_crc_low_state_and_nan_leg_command_are_ignored(limits):
 @pytest.mark.parametrize("kwargs, name", [
     ({"dds": DdsParameters(interface="lo")}, None),
     ({"rate_hz": 0.0}, "rate_hz"),
+    ({"state_rate_hz": 5.0}, "state_rate_hz"),
     ({"watchdog_timeout": 0.003}, "watchdog_timeout"),
     ({"kp_max": float("nan")}, "kp_max"),
     ({"watchdog_latch": "yes"}, "watchdog_latch"),

@@ -1,9 +1,17 @@
 """The whole stack drives df_sim through the Unitree DDS interface, as it would drive the real Go2:
 sim_node (interface unitree_dds: LowState out, LowCmd in, /odom as the motion-capture stand-in),
-go2_bridge_node, planner_node, mpc_node and driver_node as separate processes on the wall clock
-(no /clock, use_sim_time false, match_stamps false: the hardware settings). The bridge arms on the
-driver's stand-up, the robot stands, and on a forward twist it walks at least 1 m on flat ground
-without falling, within a bounded wall time.
+go2_bridge_node, planner_node, mpc_node and driver_node as separate processes with the hardware
+settings (match_stamps false: every node on its own rate, the newest inputs). The bridge arms on
+the driver's stand-up, the robot stands, and on a forward twist it walks at least 1 m on flat
+ground without falling, within a bounded wall time.
+
+Two runs of it:
+- in `make test`: the simulated Go2 runs at 0.4 of real time (realtime_factor) and publishes
+  /clock, and every node runs on sim time (use_sim_time): on the 2-core test machine, which also
+  runs the robot's physics, the stack then has the CPU it would have beside a real robot;
+- marker `realtime` (python -m pytest -m realtime): everything on the wall clock at full speed,
+  exactly the hardware configuration (no /clock). On 2 cores it falls about half the time: the
+  machine is saturated (docs/hardware.md and docs/benchmarks.md have the figures).
 
 Loopback only: ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST and a ROS domain of the test's own;
 CycloneDDS on lo, multicast off, peer 127.0.0.1, a DDS domain of its own (>= 100). Every process is
@@ -21,17 +29,20 @@ pytest.importorskip("cyclonedds", reason="cyclonedds not installed (scripts/setu
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("df_msgs.msg", reason="df_msgs not built (scripts/setup.sh)")
 
+from df_common.node_support import PolledSubscription  # noqa: E402
 from df_common.process_testing import ManagedProcess, loopback_env, node_executable  # noqa: E402
 
 FLAT = Path(__file__).resolve().parents[4] / "maps" / "flat.yaml"
 SPEED = 0.5                    # forward twist [m/s]
 DISTANCE = 1.0                 # to walk [m]
 STAND_HEIGHT_MIN = 0.25        # base origin above flat ground once standing [m] (SRDF pose: about 0.32)
-WALK_WALL_LIMIT = 15.0         # [s] wall time for the metre: 2 s of walking at 0.5 m/s, with margin
+WALK_LIMIT = 6.0               # [s of sim time] for the metre: 2 s of walking at 0.5 m/s, with margin
+PACED_RTF = 0.4                # sim seconds per wall second in the make-test run (0.5: 9 of 10 here)
 # Bridge settings that differ from its defaults, and why:
 GAIN_RAMP_TIME = 0.05          # [s] df_sim's Go2 starts standing (the real one lies): a 1 s ramp lets it sag
 KP_MAX = 250.0                 # [N m/rad] the driver's swing gains go up to swing_joint_kp_max 250 (hardware.md step 8)
 BRIDGE_WATCHDOG = 0.2          # [s] a shared 2-core test machine stalls processes for 0.1 s and more; robot: 0.05
+STATE_TIMEOUT = 0.5            # [s] LowState: the robot here is a process on the same 2 cores, and stalls 0.1-0.35 s at times; robot: 0.1
 
 
 def domains():
@@ -66,17 +77,15 @@ class Watcher:
         self.bridge_messages = []
         self.driver_messages = []
         self.diagnostics = {}              # name -> values of its latest status
-        self.node.create_subscription(Odometry, "/odom", self._on_odom,
-                                      QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        # the newest pose, taken as the test spins: a callback per 500 Hz message would load the CPU
+        self._odom = PolledSubscription(self.node, Odometry, "/odom",
+                                        QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.node.create_subscription(SimStatus, "/sim/status", self._on_status, 50)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         self.pub_twist = self.node.create_publisher(Twist, "/cmd_vel", 10)
         self._Twist = Twist
         self.speed = 0.0
         self._next_twist = 0.0
-
-    def _on_odom(self, msg):
-        self.odom = msg.pose.pose.position
 
     def _on_status(self, msg):
         self.status = msg
@@ -97,6 +106,9 @@ class Watcher:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
+            taken = self._odom.take_latest()
+            if taken is not None:
+                self.odom = taken[0].pose.pose.position
             if time.monotonic() >= self._next_twist:          # /cmd_vel at 20 Hz
                 self._next_twist = time.monotonic() + 0.05
                 twist = self._Twist()
@@ -112,24 +124,47 @@ class Watcher:
             alive()
         return predicate()
 
+    def bridge_armed(self):
+        # its "armed" status can come before this node's /diagnostics reader has matched the bridge
+        sent = self.diagnostics.get("go2_bridge", {}).get("low_cmds_sent", "0")
+        return any("armed" in m for m in self.bridge_messages) or int(sent) > 0
+
     def fallen(self):
         return self.status is not None and self.status.fallen
 
 
 @pytest.mark.dds
 @pytest.mark.closed_loop
-@pytest.mark.realtime
 @pytest.mark.timeout(150)
 def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(monkeypatch, tmp_path):
+    run_trial(monkeypatch, tmp_path, PACED_RTF)
+
+
+@pytest.mark.dds
+@pytest.mark.closed_loop
+@pytest.mark.realtime
+@pytest.mark.timeout(150)
+def test_stack_walks_through_the_go2_bridge_in_full_real_time(monkeypatch, tmp_path):
+    run_trial(monkeypatch, tmp_path, 1.0)
+
+
+def run_trial(monkeypatch, tmp_path, rtf):
     ros_domain, dds_domain = domains()
     env = loopback_env(ros_domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    hardware = dict(use_sim_time="false", match_stamps="false")       # what a real Go2 set-up runs with
+    paced = rtf != 1.0
+    clock = "true" if paced else "false"            # hardware: no /clock, the wall clock
+    hardware = dict(use_sim_time=clock, match_stamps="false")
+    sim = dict(publish_clock=clock, realtime_factor=rtf) if paced else {}
     specs = {
-        "sim_node": argv("df_sim", "sim_node", map=FLAT, interface="unitree_dds", **{"dds.domain_id": dds_domain}),
-        "go2_bridge_node": argv("df_driver", "go2_bridge_node", use_sim_time="false", gain_ramp_time=GAIN_RAMP_TIME,
-                                kp_max=KP_MAX, watchdog_timeout=BRIDGE_WATCHDOG, **{"dds.domain_id": dds_domain}),
+        "sim_node": argv("df_sim", "sim_node", map=FLAT, interface="unitree_dds", **sim,
+                         **{"dds.domain_id": dds_domain}),
+        # LowCmd at 500 Hz of the robot's time; the bridge's own timeouts stay in wall time
+        "go2_bridge_node": argv("df_driver", "go2_bridge_node", use_sim_time=clock, rate_hz=500.0 * rtf,
+                                gain_ramp_time=GAIN_RAMP_TIME, kp_max=KP_MAX, watchdog_timeout=BRIDGE_WATCHDOG,
+                                state_timeout=STATE_TIMEOUT,
+                                **{"dds.domain_id": dds_domain}),
         "planner_node": argv("df_planner", "planner_node", map=FLAT, **hardware),
         "mpc_node": argv("df_mpc", "mpc_node", **hardware),
         "driver_node": argv("df_driver", "driver_node", **hardware),
@@ -177,15 +212,14 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
 
             # Stand: the driver's stand-up arms the bridge, which ramps its gains in; the sim holds the
             # robot at the start pose until the first LowCmd.
-            assert watcher.spin_until(lambda: any("armed" in m for m in watcher.bridge_messages), 60.0, alive), \
-                f"the bridge never armed: {summary()}"
+            assert watcher.spin_until(watcher.bridge_armed, 60.0, alive), f"the bridge never armed: {summary()}"
             t_armed = time.monotonic()
             report.update(start_up_wall_s=round(t_armed - wall0, 1))
             assert watcher.spin_until(lambda: any(m.startswith("walk") for m in watcher.driver_messages) or
                                       watcher.fallen(), 15.0, alive), f"the driver never walked: {summary()}"
             watcher.spin(0.5)
+            assert watcher.spin_until(lambda: watcher.odom is not None, 10.0, alive), f"no /odom from the sim: {summary()}"
             origin = watcher.odom
-            assert origin is not None, f"no /odom from the sim: {summary()}"
             report.update(stand_wall_s=round(time.monotonic() - t_armed, 1), stand_height_m=round(origin.z, 3))
             assert not watcher.fallen(), f"fell while standing up: {summary()}"
             assert origin.z >= STAND_HEIGHT_MIN, f"not standing: {summary()}"
@@ -194,7 +228,7 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
             watcher.speed = SPEED
             t_walk = report["_t_walk"] = time.monotonic()
             walked = watcher.spin_until(lambda: watcher.odom.x - origin.x >= DISTANCE or watcher.fallen(),
-                                        WALK_WALL_LIMIT, alive)
+                                        WALK_LIMIT / rtf, alive)
             pos = watcher.odom
             report.update(walk_wall_s=round(time.monotonic() - t_walk, 1), distance_m=round(pos.x - origin.x, 3),
                           lateral_drift_m=round(pos.y - origin.y, 3), height_m=round(pos.z, 3))

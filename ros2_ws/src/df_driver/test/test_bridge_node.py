@@ -49,7 +49,7 @@ def state_source():
     return s, np.array([0.0, 0.0, 9.81]), np.zeros(12)
 
 
-def test_bridge_node_publishes_state_forwards_gated_commands_and_e_stops(monkeypatch):
+def test_bridge_node_publishes_state_at_its_rate_forwards_gated_commands_and_e_stops(monkeypatch):
     from df_msgs.msg import LegCommand as LegCommandMsg
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool
@@ -67,7 +67,9 @@ def test_bridge_node_publishes_state_forwards_gated_commands_and_e_stops(monkeyp
                 ManagedProcess(bridge_argv(f"dds.domain_id:={dds_domain}", "gain_ramp_time:=0.05",
                                            # watchdog timing is tested in test_bridge_core/_dds; here a
                                            # loaded machine's scheduling gaps must not trip it
-                                           "watchdog_timeout:=0.25", "watchdog_latch:=false"),
+                                           "watchdog_timeout:=0.25", "watchdog_latch:=false",
+                                           # LowState at 500 Hz, the ROS side at 100 Hz of it
+                                           "state_rate_hz:=100.0"),
                                env=env, name="go2_bridge_node") as proc:
             go2.start_state_loop(state_source)
             node = rclpy.create_node("bridge_test", context=ctx)
@@ -107,6 +109,10 @@ def test_bridge_node_publishes_state_forwards_gated_commands_and_e_stops(monkeyp
             assert np.allclose(received[-1].kp, 35.0) and np.allclose(received[-1].position, STATE_Q, atol=1e-5), \
                 proc.output()
             assert go2.counts.bad_crc == 0 and go2.counts.bad_header == 0
+
+            gaps = np.diff([conv.time_from_msg(m.header.stamp) for m in states[-40:]])
+            assert len(gaps) >= 20 and 0.009 <= np.median(gaps) <= 0.0125, \
+                f"/joint_states at state_rate_hz 100 came {np.median(gaps) * 1e3:.1f} ms apart"
 
             pub_stop.publish(Bool(data=True))
             n = len(received)

@@ -41,14 +41,8 @@ class MpcMonitor:
         self.published = 0
 
     def set_condition(self, text):
-        """Record the current condition; returns it when it differs from the last one (to be
-        logged once), else None. Passing None (all well) after a problem returns 'recovered'."""
-        if text == self.condition:
-            return None
-        previous, self.condition = self.condition, text
-        if text is None:
-            return f"solving again (was: {previous})"
-        return text
+        """Record the current condition: None while solving normally, else why nothing is published."""
+        self.condition = text
 
     def record(self, sol: MpcSolution):
         self.total_ms.append(sol.total_time_ms)
@@ -67,8 +61,12 @@ class MpcMonitor:
             values.update({"total_ms_p50": f"{np.percentile(t, 50):.3f}", "total_ms_max": f"{t.max():.3f}",
                            "solve_ms_p50": f"{np.percentile(self.solve_ms, 50):.3f}",
                            "iterations_p50": f"{np.percentile(self.iterations, 50):.0f}"})
+        return (*self.headline(), values)
+
+    def headline(self):
+        """(level, message) without the figures (cheap: asked at every tick)."""
         if self.condition is not None:
-            return WARN, self.condition, values
+            return WARN, self.condition
         if self.last_status.startswith("fallback"):
-            return WARN, f"last solve fell back ({self.last_status})", values
-        return OK, "solving", values
+            return WARN, f"last solve fell back ({self.last_status})"
+        return OK, "solving"

@@ -4,21 +4,21 @@ Subscribes /joint_states, /odom, /foot_contacts (the robot state) and /plan. On 
 df_common.loop_timing (every mpc_every-th state tick: 125 Hz of sim time by default) it solves
 from that tick's state against the plan stamped with the same time (match_stamps, simulation: it
 waits for that plan) or the newest plan (hardware), and publishes /mpc/forces (df_msgs/MpcForces)
-stamped with the state's time. Missing, stale or unusable inputs: nothing is published, the reason
-goes to the log once and to /diagnostics (on change and every diagnostics_period).
+stamped with the state's time. In real time (match_stamps false) it solves at that rate of its
+clock from the newest state (taken when solving) against the newest plan. Missing, stale or
+unusable inputs: nothing is published, the reason goes to the log once and to /diagnostics (when
+it changes and every diagnostics_period).
 """
 
 from df_common import msg_conversions as conv
 from df_common.loop_timing import LoopTiming
-from df_common.node_support import OK, WARN, DiagnosticsReporter, declare_dataclass_parameters
-from df_common.node_support import log_parameters, run_node
-from df_msgs.msg import FootContacts, MpcForces
+from df_common.node_support import OK, WARN, DiagnosticsReporter, InputLoop, declare_dataclass_parameters, \
+    log_parameters, run_node, subscribe_robot_state
+from df_msgs.msg import MpcForces
 from df_msgs.msg import Plan as PlanMsg
-from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 
 from df_mpc.centroidal_model import body_model_from_urdf
 from df_mpc.monitor import MpcMonitor, input_problem
@@ -44,13 +44,15 @@ class MpcNode(Node):
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_forces = self.create_publisher(MpcForces, "/mpc/forces", reliable)
-        # Without match_stamps (real time, hardware) only the newest state counts: an MPC that falls
-        # behind skips to it instead of working through a queue of old states.
-        state_qos = reliable if self.config.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, state_qos)
-        self.create_subscription(Odometry, "/odom", self._on_odom, state_qos)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
-        self.create_subscription(PlanMsg, "/plan", self._on_plan, reliable)
+        # States and plans are taken by the node's own loop; the diagnostics timer and parameter
+        # requests are served every 20 ms by an executor.
+        self.loop = InputLoop(self)
+        # Simulation: each MPC tick's own state. Real time (hardware): solve at rate_hz of the
+        # node's clock from the newest state.
+        subscribe_robot_state(self.loop, self.config.match_stamps,
+                              (self._on_joint_state, self._on_odom, self._on_foot_contacts),
+                              self.config.rate_hz, self._solve_newest, reliable)
+        self.loop.subscribe(PlanMsg, "/plan", self._on_plan, reliable)
         self.create_timer(self.config.diagnostics_period, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -83,6 +85,18 @@ class MpcNode(Node):
     def _on_plan(self, msg):
         self._plan_msg = msg
         self._plan = None
+        if self.config.match_stamps:
+            self._try_solve()
+
+    def _solve_newest(self, js, odom, contacts):
+        """Real time: solve from the newest state against the newest plan."""
+        if contacts is not None:
+            self._contacts = contacts
+        if odom is not None:
+            self._odom = odom
+        if js is not None:
+            self._joint_state = js
+        self._capture_tick()
         self._try_solve()
 
     # --- the MPC tick ---------------------------------------------------------------------------
@@ -95,10 +109,10 @@ class MpcNode(Node):
             return
         t_ns = _stamp_ns(js.header.stamp)
         # Simulation: the MPC tick's own state. Without match_stamps (hardware) state stamps fall
-        # anywhere in a tick: the first state of each MPC tick block is solved from.
+        # anywhere in a tick: each new state taken at a solve is solved from.
         if self.config.match_stamps and not self.timing.is_mpc_tick(t_ns * 1e-9):
             return
-        block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every
+        block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every if self.config.match_stamps else t_ns
         if block == self._last_block or (self._pending is not None and self._pending[0] == block):
             return
         odom_ns = _stamp_ns(odom.header.stamp)
@@ -148,7 +162,9 @@ class MpcNode(Node):
     # --- reporting ------------------------------------------------------------------------------
 
     def _report(self, condition):
-        if self.monitor.set_condition(condition) is not None:
+        self.monitor.set_condition(condition)
+        level, message = self.monitor.headline()
+        if self.diagnostics.is_news(level, message):
             self._publish_diagnostics()
 
     def _publish_diagnostics(self):
@@ -157,7 +173,7 @@ class MpcNode(Node):
 
 
 def main(args=None):
-    return run_node(MpcNode, args=args)
+    return run_node(MpcNode, args=args, run=lambda node: node.loop.spin())
 
 
 if __name__ == "__main__":

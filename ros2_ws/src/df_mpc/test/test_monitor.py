@@ -43,12 +43,14 @@ def test_missing_or_stale_inputs_say_why_nothing_is_published(inputs, case, word
     assert words in text and "no forces published" in text
 
 
-def test_conditions_are_reported_once_per_change():
+def test_the_headline_is_the_condition_while_there_is_one_then_solving_again():
+    # (the node publishes a headline when DiagnosticsReporter.is_news says it is new: once per change)
     m = MpcMonitor()
-    assert m.set_condition("plan is 0.3 s old") == "plan is 0.3 s old"
-    assert m.set_condition("plan is 0.3 s old") is None
-    assert m.set_condition(None).startswith("solving again")
-    assert m.set_condition(None) is None
+    m.set_condition("plan is 0.3 s old")
+    assert m.headline() == (WARN, "plan is 0.3 s old")
+    assert m.summary()[:2] == m.headline()
+    m.set_condition(None)
+    assert m.headline() == (OK, "solving")
 
 
 def test_diagnostics_summary_warns_on_fallbacks():

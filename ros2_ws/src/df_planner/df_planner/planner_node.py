@@ -1,6 +1,7 @@
 """planner_node: /joint_states, /odom, /foot_contacts and /cmd_vel in; /plan out on every MPC tick
 (df_common.loop_timing: the state ticks whose index is a multiple of mpc_every, 125 Hz of sim time
-by default), stamped with the state's time; the terrain it plans on latched (transient local) on
+by default), stamped with the state's time. With match_stamps false (hardware, real time) it
+plans at that rate of its clock from the newest state instead; the terrain it plans on latched (transient local) on
 /terrain/map (std_msgs/String: the map YAML) and /terrain/traversability (nav_msgs/OccupancyGrid:
 0 the foot fits, 100 not); /diagnostics on change and every diagnostics_period.
 
@@ -15,17 +16,16 @@ from pathlib import Path
 
 from df_common import msg_conversions as conv
 from df_common.loop_timing import LoopTiming
-from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, declare_dataclass_parameters
-from df_common.node_support import log_parameters, run_node
+from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, InputLoop, declare_dataclass_parameters, \
+    log_parameters, run_node, subscribe_robot_state
 from df_common.terrain import load_map
-from df_msgs.msg import FootContacts, Plan as PlanMsg
+from df_msgs.msg import Plan as PlanMsg
 from geometry_msgs.msg import Twist
-from nav_msgs.msg import OccupancyGrid, Odometry
+from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from df_planner.body_reference import TwistError, validate_twist
@@ -59,13 +59,17 @@ class PlannerNode(Node):
         self.pub_map = self.create_publisher(String, "/terrain/map", latched)
         self.pub_grid = self.create_publisher(OccupancyGrid, "/terrain/traversability", latched)
         self.diagnostics = DiagnosticsReporter(self, "df_planner: planner")
-        # Without match_stamps (real time, hardware) only the newest state counts: a planner that falls
-        # behind skips to it instead of working through a queue of old states.
-        state_qos = reliable if self.config.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, state_qos)
-        self.create_subscription(Odometry, "/odom", self._on_odom, state_qos)
-        self.create_subscription(FootContacts, "/foot_contacts", self._on_foot_contacts, state_qos)
-        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, reliable)
+        # The 500 Hz states are taken by the node's own loop; parameter changes and the diagnostics
+        # timer are served every 20 ms by an executor.
+        self.loop = InputLoop(self)
+        # Simulation: each MPC tick's own state. Real time (hardware): plan at plan_rate of the
+        # node's clock from the newest state.
+        subscribe_robot_state(self.loop, self.config.match_stamps,
+                              (self._on_joint_state, self._on_odom, self._on_foot_contacts),
+                              self.config.plan_rate, self._plan_newest, reliable)
+        # /cmd_vel in the loop too: a twist takes effect at the next state it meets, not up to
+        # 20 ms (several sim ticks) later
+        self.loop.subscribe(Twist, "/cmd_vel", self._on_cmd_vel, reliable)
 
         stamp = self.get_clock().now().to_msg()
         self.pub_map.publish(map_text_msg(map_path.read_text()))
@@ -106,6 +110,14 @@ class PlannerNode(Node):
 
     def _on_foot_contacts(self, msg):
         self._contacts = msg
+
+    def _plan_newest(self, js, odom, contacts):
+        if odom is not None:
+            self._odom = odom
+        if contacts is not None:
+            self._contacts = contacts
+        if js is not None:
+            self._on_joint_state(js)
 
     def _on_cmd_vel(self, msg):
         # Its age is measured in the states' time base (sim time, or the robot's), from the newest
@@ -148,7 +160,9 @@ class PlannerNode(Node):
         if js is None or odom is None:
             return
         t_ns = _stamp_ns(js.header.stamp)
-        block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every
+        # Simulation: once per MPC tick block. Real time: each poll of the timer with a new state
+        # (state stamps then fall anywhere, and a late poll must not lose a plan).
+        block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every if self.config.match_stamps else t_ns
         if block == self._last_block:
             return
         odom_ns = _stamp_ns(odom.header.stamp)
@@ -186,8 +200,8 @@ class PlannerNode(Node):
 
     # ------------------------------------------------------------------ diagnostics
     def _report(self, level, message):
-        if (level, message) != (self._level, self._message):
-            self._level, self._message = level, message
+        self._level, self._message = level, message
+        if self.diagnostics.is_news(level, message):
             self._publish_diagnostics()
 
     def _publish_diagnostics(self):
@@ -202,7 +216,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    return run_node(PlannerNode, args=args)
+    return run_node(PlannerNode, args=args, run=lambda node: node.loop.spin())
 
 
 if __name__ == "__main__":

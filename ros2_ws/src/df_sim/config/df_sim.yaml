@@ -13,6 +13,9 @@ sim_node:
       allow_multicast: "false"      # "false", "spdp" (discovery only) or "true"
       max_participant_index: 20
     odom_rate: 250.0                # unitree_dds: /odom (motion-capture stand-in) rate [Hz of sim time]; ros: every tick
+    publish_clock: false            # unitree_dds: also /clock, /odom stamped with sim time (stack on use_sim_time)
+    realtime_factor: 1.0            # real time: sim seconds per wall second (< 1 on a machine too slow for
+                                    # robot and stack at full speed; with unitree_dds needs publish_clock)
     synchronous: false              # step only on the leg command answering the last state
     sync_timeout: 1.0               # wall seconds to wait for that command before stepping on [s]
     start_subscribers: 0            # synchronous: hold the start until each state topic has this many subscribers

@@ -27,12 +27,14 @@ class RealtimeFactor:
 
 
 class RealtimePacer:
-    """When each control tick is due in wall time so that sim time follows the wall clock. After a
+    """When each control tick is due in wall time so that sim time follows the wall clock (at
+    `factor` sim seconds per wall second). After a
     lag of more than `max_lag` (a loaded CPU), the schedule restarts from now instead of racing
     to catch up."""
 
-    def __init__(self, max_lag: float = 0.1):
+    def __init__(self, max_lag: float = 0.1, factor: float = 1.0):
         self.max_lag = float(max_lag)
+        self.factor = float(factor)         # sim seconds per wall second
         self._wall0 = None
         self._sim0 = 0.0
         self.rebases = 0
@@ -44,7 +46,7 @@ class RealtimePacer:
         """Wall time at which the tick that ends at sim_next is due."""
         if self._wall0 is None:
             self.restart(wall_now, sim_next)
-        due = self._wall0 + (sim_next - self._sim0)
+        due = self._wall0 + (sim_next - self._sim0) / self.factor
         if wall_now - due > self.max_lag:
             self.restart(wall_now, sim_next)
             self.rebases += 1

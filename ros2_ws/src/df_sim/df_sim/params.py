@@ -119,6 +119,10 @@ class SimNodeParameters:
     dds: SimDdsParameters = field(default_factory=SimDdsParameters)
     odom_rate: float = 250.0                # unitree_dds: /odom (the motion-capture stand-in) rate [Hz of sim
                                             # time]; with interface ros /odom goes out every tick
+    publish_clock: bool = False             # unitree_dds: also publish /clock and stamp /odom with sim time, for a
+                                            # stack on sim time (use_sim_time); interface ros always does
+    realtime_factor: float = 1.0            # real time: sim seconds per wall second (below 1 for a machine that
+                                            # cannot run robot and stack at full speed; then use /clock)
     synchronous: bool = False               # step only on the leg command answering the last state
     sync_timeout: float = 1.0               # wall seconds to wait for that command before stepping on [s]
     start_subscribers: int = 0              # synchronous: hold the start until /joint_states, /odom and
@@ -142,6 +146,12 @@ class SimNodeParameters:
         if not isinstance(self.dds, SimDdsParameters):
             raise ValueError(f"dds must be SimDdsParameters, got {type(self.dds).__name__}")
         _positive(self, "odom_rate", 1.0, 1000.0)
+        _positive(self, "realtime_factor", 0.05, 10.0)
+        if not isinstance(self.publish_clock, bool):
+            raise ValueError(f"publish_clock must be true or false, got {self.publish_clock!r}")
+        if self.interface == "unitree_dds" and self.realtime_factor != 1.0 and not self.publish_clock:
+            raise ValueError(f"realtime_factor {self.realtime_factor:g} with interface unitree_dds needs "
+                             "publish_clock true: a stack on the wall clock would see the robot in slow motion")
         _positive(self, "sync_timeout", 1e-3, 600.0)
         if isinstance(self.start_subscribers, bool) or not isinstance(self.start_subscribers, int) \
                 or not 0 <= self.start_subscribers <= 64:

@@ -16,8 +16,10 @@ With `interface: unitree_dds` the node is a Go2 on the Unitree low-level DDS int
 rt/lowcmd in, LowState on rt/lowstate out every tick, in real time only. On ROS it then publishes
 only what the robot's surroundings would: /odom (the motion-capture stand-in: ground-truth pose and
 twist, stamped with this machine's ROS clock as motion capture is) and the referee's /sim/status
-and /diagnostics; no /clock, /joint_states, /imu/data, /foot_contacts (the bridge's), no
-/leg_command.
+and /diagnostics; no /joint_states, /imu/data, /foot_contacts (the bridge's), no
+/leg_command, and no /clock unless publish_clock: then /odom is stamped with sim time and the
+stack (and the bridge) can run on use_sim_time, also at a realtime_factor below 1 on a machine too
+slow to run robot and stack at full speed.
 """
 
 import sys
@@ -27,7 +29,8 @@ from dataclasses import asdict, replace
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from df_common import msg_conversions as conv
-from df_common.node_support import ERROR, OK, WARN, declare_dataclass_parameters, log_parameters, run_node
+from df_common.node_support import ERROR, OK, WARN, InputWaiter, PolledSubscription, declare_dataclass_parameters, \
+    log_parameters, run_node
 from df_common.terrain import load_map
 from df_msgs.msg import FootContacts, LegCommand, SimStatus
 from df_msgs.srv import ResetSim
@@ -36,7 +39,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
@@ -54,33 +56,6 @@ SERVICE_PERIOD = 0.02
 
 def _stamp_key(stamp):
     return (int(stamp.sec), int(stamp.nanosec))
-
-
-class _SubscriptionWaiter:
-    """Waits on one subscription (and SIGINT) without an executor, as rclpy's own
-    wait_for_message does: far cheaper per message than spin_once at 500 Hz."""
-
-    def __init__(self, node, subscription):
-        self._sub = subscription
-        self._sigint = SignalHandlerGuardCondition(context=node.context)
-        self._wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, node.context.handle)
-
-    def take(self):
-        with self._sub.handle:
-            info = self._sub.handle.take_message(self._sub.msg_type, self._sub.raw)
-        return None if info is None else info[0]
-
-    def wait(self, timeout: float) -> None:
-        """Return when a message is ready, on SIGINT, or after timeout seconds."""
-        ws = self._wait_set
-        ws.clear_entities()
-        with self._sub.handle, self._sigint.handle:
-            ws.add_subscription(self._sub.handle)
-            ws.add_guard_condition(self._sigint.handle)
-            ws.wait(max(0, int(timeout * 1e9)))
-
-    def destroy(self) -> None:
-        self._sigint.destroy()
 
 
 class SimNode(Node):
@@ -103,15 +78,18 @@ class SimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, "/odom", 10)
         self.pub_status = self.create_publisher(SimStatus, "/sim/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_clock = None
         if self.config.interface == "unitree_dds":
             self.go2 = _open_go2_dds(self.config.dds)
+            if self.config.publish_clock:
+                self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         else:
             self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
             self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
             self.pub_imu = self.create_publisher(Imu, "/imu/data", 10)
             self.pub_feet = self.create_publisher(FootContacts, "/foot_contacts", 10)
-            self.sub_command = self.create_subscription(LegCommand, "/leg_command", self._on_leg_command, 10)
-            self._commands = _SubscriptionWaiter(self, self.sub_command)
+            self._commands = PolledSubscription(self, LegCommand, "/leg_command", 10)
+            self._command_waiter = InputWaiter(self, [self._commands])
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
@@ -196,17 +174,20 @@ class SimNode(Node):
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
         state, imu = self.sim.robot_state(), self.sim.imu()
+        if self.pub_clock is not None:
+            clock = Clock()
+            clock.clock = conv.time_to_msg(self.sim.time)
+            self.pub_clock.publish(clock)
         if self.go2 is not None:
             # The robot's state goes out as LowState first (the bridge stamps what it publishes with
-            # its own clock); /odom, as motion capture, carries this machine's clock at measurement.
-            measured = conv.time_from_msg(self.get_clock().now().to_msg())
+            # its own clock); /odom, as motion capture, carries this machine's clock at measurement
+            # (sim time when /clock is published).
             self.go2.publish_state(imu_as_state(state, imu), imu.linear_acceleration, self.sim.measured_torques())
             if self._ticks % self._odom_every == 0:
+                measured = self.sim.time if self.pub_clock is not None else \
+                    conv.time_from_msg(self.get_clock().now().to_msg())
                 self.pub_odom.publish(conv.odom_msg(replace(state, t=measured)))
             return
-        clock = Clock()
-        clock.clock = conv.time_to_msg(self.sim.time)
-        self.pub_clock.publish(clock)
         self.pub_odom.publish(conv.odom_msg(state))
         self.pub_imu.publish(conv.imu_msg(imu_as_state(state, imu), imu.linear_acceleration))
         self.pub_feet.publish(conv.foot_contacts_msg(state))
@@ -307,7 +288,7 @@ class SimNode(Node):
                 got = True
             if got or attempt == 1 or timeout <= 0:
                 return got
-            self._commands.wait(min(timeout, SERVICE_PERIOD))
+            self._command_waiter.wait(min(timeout, SERVICE_PERIOD))
         return got
 
     def run(self) -> None:
@@ -324,7 +305,7 @@ class SimNode(Node):
             # SIGINT shut the context down in the middle of a tick: a normal stop.
 
     def _run_realtime(self) -> None:
-        pacer = RealtimePacer(max_lag=0.1)
+        pacer = RealtimePacer(max_lag=0.1, factor=self.config.realtime_factor)
         while rclpy.ok():
             due = pacer.deadline(time.monotonic(), self.sim.time + self.dt)
             while rclpy.ok():
@@ -419,7 +400,7 @@ class SimNode(Node):
             self.viewer.close()
             self.viewer = None
         if self._commands is not None:
-            self._commands.destroy()
+            self._command_waiter.destroy()
         if self.go2 is not None:
             self.go2.close()
             self.go2 = None

@@ -25,6 +25,13 @@ def test_pacer_spaces_ticks_by_sim_time_and_restarts_after_a_long_lag():
     assert pacer.deadline(10.503, 0.008) == pytest.approx(10.504)
 
 
+def test_pacer_at_half_real_time_spaces_ticks_twice_as_far_in_wall_time():
+    pacer = RealtimePacer(max_lag=0.1, factor=0.5)
+    assert pacer.deadline(10.0, 0.002) == pytest.approx(10.0)
+    assert pacer.deadline(10.001, 0.004) == pytest.approx(10.004)
+    assert pacer.deadline(10.0045, 0.006) == pytest.approx(10.008)
+
+
 def test_matcher_matches_exact_stamps_of_published_states():
     m = CommandMatcher(history=3)
     for k in range(5):

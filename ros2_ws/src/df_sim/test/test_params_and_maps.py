@@ -39,6 +39,17 @@ def test_unitree_dds_interface_refuses_synchronous_mode_and_unknown_interfaces()
         SimNodeParameters(interface="dds")
 
 
+def test_a_slowed_robot_on_unitree_dds_needs_its_clock_published():
+    assert SimNodeParameters(interface="unitree_dds", publish_clock=True, realtime_factor=0.5).realtime_factor == 0.5
+    assert SimNodeParameters(realtime_factor=0.5).realtime_factor == 0.5     # interface ros has /clock anyway
+    with pytest.raises(ValueError, match="needs publish_clock true"):
+        SimNodeParameters(interface="unitree_dds", realtime_factor=0.5)
+    with pytest.raises(ValueError, match="realtime_factor"):
+        SimNodeParameters(realtime_factor=0.0)
+    with pytest.raises(ValueError, match="publish_clock must be true or false"):
+        SimNodeParameters(interface="unitree_dds", publish_clock="yes")
+
+
 @pytest.mark.parametrize("kwargs, words", [
     ({"timestep": 0.0}, "timestep"),
     ({"control_dt": 0.0025}, "whole multiple"),

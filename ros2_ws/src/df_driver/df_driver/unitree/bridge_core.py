@@ -58,6 +58,7 @@ def _check_range(p, name, lo, hi, integer=False):
 class BridgeParameters:
     dds: DdsParameters = field(default_factory=DdsParameters)
     rate_hz: float = 500.0                  # LowCmd rate [Hz]
+    state_rate_hz: float = 500.0            # /joint_states, /imu/data, /foot_contacts rate [Hz], at most one per LowState
     watchdog_timeout: float = 0.05          # no leg command for this long -> damping [s]
     watchdog_latch: bool = True             # damping holds until a new stand-up request
     state_timeout: float = 0.1              # no LowState for this long (while armed) -> damping [s]
@@ -76,6 +77,7 @@ class BridgeParameters:
         if not isinstance(self.dds, DdsParameters):
             raise ValueError(f"dds must be DdsParameters, got {type(self.dds).__name__}")
         _check_range(self, "rate_hz", 50.0, 2000.0)
+        _check_range(self, "state_rate_hz", 10.0, 2000.0)
         _check_range(self, "watchdog_timeout", 0.002, 1.0)
         if self.watchdog_timeout < 2.0 / self.rate_hz:
             raise ValueError(f"watchdog_timeout ({self.watchdog_timeout} s) must be at least two command "
