@@ -12,6 +12,7 @@ import numpy as np
 
 from df_common.conventions import LEG_NAMES, NUM_LEGS
 from df_common.swing import swing_point
+from df_common.validation import all_finite
 
 SPHERE, CUBE, ARROW, LINE_STRIP = "sphere", "cube", "arrow", "line_strip"
 
@@ -74,10 +75,6 @@ class PlanMarkerParameters:
             setattr(self, name, _rgba(getattr(self, name), name))
 
 
-def _finite(*arrays) -> bool:
-    return all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
-
-
 def _xyz(p):
     return tuple(float(v) for v in p)
 
@@ -121,12 +118,12 @@ class PlanMarkers:
             name = LEG_NAMES[leg]
             p0, p1 = plan.liftoff_position[leg], plan.foothold[leg]
             t0, t1 = plan.liftoff_time[leg], plan.touchdown_time[leg]
-            if _finite(p1):
+            if all_finite(p1):
                 valid = bool(plan.foothold_valid[leg])
                 specs.append(MarkerSpec("footholds", leg, SPHERE, _xyz(p1), (p.foothold_diameter,) * 3,
                                         p.valid_color if valid else p.invalid_color,
                                         text=f"{name} foothold" + ("" if valid else " (invalid)")))
-            swing_ok = _finite(p0, p1, [t0, t1, plan.swing_apex_height]) and t1 > t0
+            swing_ok = all_finite(p0, p1, [t0, t1, plan.swing_apex_height]) and t1 > t0
             if swing_ok:
                 times = np.linspace(t0, t1, p.swing_samples)
                 path = [_xyz(swing_point(p0, p1, plan.swing_apex_height, t0, t1, s)[0]) for s in times]
@@ -137,7 +134,7 @@ class PlanMarkers:
                 foot = plan.foot_positions[0][leg] if plan.horizon else p0
             else:
                 foot = swing_point(p0, p1, plan.swing_apex_height, t0, t1, t)[0]
-            if _finite(foot):
+            if all_finite(foot):
                 feet[leg] = np.asarray(foot, dtype=float)
                 specs.append(MarkerSpec("feet", leg, SPHERE, _xyz(foot), (p.foot_diameter,) * 3,
                                         p.stance_color if contact_now[leg] else p.swing_color,
@@ -146,7 +143,7 @@ class PlanMarkers:
             forces = np.asarray(solution.forces, dtype=float)[0].reshape(NUM_LEGS, 3)
             for leg, foot in feet.items():
                 f = forces[leg]
-                if not _finite(f) or not contact_now[leg] or np.linalg.norm(f) * p.force_scale < 1e-4:
+                if not all_finite(f) or not contact_now[leg] or np.linalg.norm(f) * p.force_scale < 1e-4:
                     continue
                 specs.append(MarkerSpec("forces", leg, ARROW,
                                         scale=(p.arrow_shaft_diameter, 2 * p.arrow_shaft_diameter,

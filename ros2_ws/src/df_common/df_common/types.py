@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from df_common.conventions import NUM_JOINTS, NUM_LEGS
+from df_common.validation import all_finite
 
 
 @dataclass
@@ -26,9 +27,8 @@ class RobotState:
     foot_forces: np.ndarray = field(default_factory=lambda: np.zeros((NUM_LEGS, 3)))  # world, N
 
     def is_finite(self) -> bool:
-        return all(np.all(np.isfinite(a)) for a in (
-            self.position, self.quaternion, self.linear_velocity, self.angular_velocity,
-            self.joint_positions, self.joint_velocities)) and np.isfinite(self.t)
+        return all_finite(self.t, self.position, self.quaternion, self.linear_velocity, self.angular_velocity,
+                          self.joint_positions, self.joint_velocities)
 
 
 @dataclass
@@ -108,5 +108,4 @@ class LegCommand:
     forces_t: float = float("nan")   # time of the state the applied MPC forces were solved from
 
     def is_finite(self) -> bool:
-        return all(np.all(np.isfinite(a)) for a in (
-            self.position, self.velocity, self.kp, self.kd, self.torque)) and np.isfinite(self.t)
+        return all_finite(self.t, self.position, self.velocity, self.kp, self.kd, self.torque)

@@ -143,9 +143,3 @@ class ModeRequests:
         if code != self.requested:
             self.changed = True
         self.requested = code
-
-
-def finite_all(*arrays):
-    return all(np.all(np.isfinite(a)) for a in arrays)
-
-

@@ -8,6 +8,8 @@ and SRDF through Pinocchio. Joint gains given as [hip, thigh, calf] apply to all
 import math
 from dataclasses import dataclass, field, fields
 
+from df_common.validation import check_number
+
 
 START_MODES = ("passive", "damping", "stand_up", "sit_down")
 STALE_FALLBACKS = ("stand", "damping")
@@ -159,8 +161,4 @@ class DriverNodeParameters:
 
 
 def _check(name, value, lo, hi, lo_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if (value <= lo if lo_open else value < lo) or value > hi:
-        bracket = "(" if lo_open else "["
-        raise ValueError(f"{name} must be in {bracket}{lo}, {hi}], got {value}")
+    check_number(name, value, lo, hi, lo_open=lo_open)

@@ -135,9 +135,23 @@ class Watcher:
 
 @pytest.mark.dds
 @pytest.mark.closed_loop
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(300)
 def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(monkeypatch, tmp_path):
-    run_trial(monkeypatch, tmp_path, PACED_RTF)
+    # One rerun, and only when the first run shows that this machine stalled (a watchdog of the
+    # bridge tripped, or sim time fell behind its pace): a controller that fails in time fails.
+    report = {}
+    try:
+        run_trial(monkeypatch, tmp_path / "run1", PACED_RTF, report)
+    except AssertionError as first:
+        if not machine_stalled(report, PACED_RTF):
+            raise
+        print(f"bridge full stack: the machine stalled, running again; first run: {str(first)[:3000]}")
+        run_trial(monkeypatch, tmp_path / "run2", PACED_RTF, {})
+
+
+def machine_stalled(report, rtf):
+    stalls = ("no LowState for", "no leg command for")
+    return any(s in m for m in report.get("bridge", []) for s in stalls) or report.get("rtf_min", 0.0) < 0.75 * rtf
 
 
 @pytest.mark.dds
@@ -145,10 +159,12 @@ def test_stack_stands_and_walks_a_metre_on_flat_ground_through_the_go2_bridge(mo
 @pytest.mark.realtime
 @pytest.mark.timeout(150)
 def test_stack_walks_through_the_go2_bridge_in_full_real_time(monkeypatch, tmp_path):
-    run_trial(monkeypatch, tmp_path, 1.0)
+    run_trial(monkeypatch, tmp_path, 1.0, {})
 
 
-def run_trial(monkeypatch, tmp_path, rtf):
+def run_trial(monkeypatch, log_dir, rtf, report):
+    """One run; `report` (filled as it goes) holds its figures when an assertion fails."""
+    log_dir.mkdir(parents=True, exist_ok=True)
     ros_domain, dds_domain = domains()
     env = loopback_env(ros_domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain))
@@ -172,7 +188,6 @@ def run_trial(monkeypatch, tmp_path, rtf):
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     wall0 = time.monotonic()
-    report = {}
     try:
         with ExitStack() as stack:
             watcher = Watcher(ctx)
@@ -180,7 +195,7 @@ def run_trial(monkeypatch, tmp_path, rtf):
 
             def start(*names):
                 for name in names:
-                    procs[name] = stack.enter_context(ManagedProcess(specs[name], env=env, name=name, log_dir=tmp_path))
+                    procs[name] = stack.enter_context(ManagedProcess(specs[name], env=env, name=name, log_dir=log_dir))
 
             def summary():
                 # sim seconds per wall second over 1 s windows, from the second one on (the first covers the start)

@@ -28,11 +28,11 @@ def test_config_yaml_mirrors_the_defaults():
     ("start_mode", "walk", "start_mode must be one of"),
     ("stale_fallback", "run", "stale_fallback must be one of"),
     ("stand_kp", [60.0, 60.0], "stand_kp must be a list [hip, thigh, calf]"),
-    ("stance_kd", [0.5, -1.0, 0.5], "stance_kd must be in [0.0, 500.0]"),
-    ("plan_max_age", 0.0, "plan_max_age must be in (0.0, 10.0]"),
+    ("stance_kd", [0.5, -1.0, 0.5], "stance_kd = -1.0 is outside the allowed range [0.0, 500.0]"),
+    ("plan_max_age", 0.0, "plan_max_age = 0.0 is outside the allowed range (0.0, 10.0]"),
     ("swing_cartesian_kp", float("nan"), "swing_cartesian_kp must be a finite number"),
-    ("damping_kd", 0.0, "damping_kd must be in (0.0, 50.0]"),
-    ("early_touchdown_phase", 1.5, "early_touchdown_phase must be in [0.0, 1.0]"),
+    ("damping_kd", 0.0, "damping_kd = 0.0 is outside the allowed range (0.0, 50.0]"),
+    ("early_touchdown_phase", 1.5, "early_touchdown_phase = 1.5 is outside the allowed range [0.0, 1.0]"),
     ("auto_walk", "yes", "auto_walk must be true or false"),
 ])
 def test_bad_values_are_refused_naming_the_parameter(name, value, fragment):

@@ -24,6 +24,7 @@ import numpy as np
 
 from df_common.conventions import NUM_LEGS
 from df_common.types import MpcSolution, Plan, RobotState
+from df_common.validation import all_finite
 from df_mpc.centroidal_model import BodyModel, CentroidalModel, shift_to_point
 from df_mpc.parameters import MpcParameters
 from df_mpc.qp import CentroidalQp, QpResult
@@ -53,11 +54,6 @@ class Linearization:
 
 def _finite(a) -> bool:
     return bool(np.isfinite(a).all())
-
-
-def _all_finite(*arrays) -> bool:
-    """True when every entry is finite (a NaN or inf anywhere makes the sum non-finite)."""
-    return math.isfinite(float(np.concatenate([np.ravel(a) for a in arrays]).sum()))
 
 
 def _quaternion_rotation(q):
@@ -107,7 +103,7 @@ class CentroidalMpc:
             if np.shape(getattr(state, name)) != shape:
                 raise MpcInputError(f"robot state {name} has shape {np.shape(getattr(state, name))}, expected {shape}")
         try:
-            finite = math.isfinite(state.t) and _all_finite(state.position, state.quaternion, state.linear_velocity,
+            finite = math.isfinite(state.t) and all_finite(state.position, state.quaternion, state.linear_velocity,
                                                             state.angular_velocity)
         except (TypeError, ValueError) as e:
             raise MpcInputError(f"robot state is malformed: {e}") from e
@@ -129,7 +125,7 @@ class CentroidalMpc:
                 raise MpcInputError(f"plan.{name} has shape {got}, expected {shape}")
         if not math.isfinite(plan.dt) or abs(plan.dt - self.dt) > 1e-9:
             raise MpcInputError(f"plan dt {plan.dt} != MPC step {self.dt}")
-        if not (math.isfinite(plan.t0) and _all_finite(plan.body_reference, plan.foot_positions)):
+        if not (math.isfinite(plan.t0) and all_finite(plan.body_reference, plan.foot_positions)):
             raise MpcInputError("plan is not finite (NaN or inf in t0, body_reference or foot_positions)")
         offset = state.t - plan.t0
         if not -self.dt <= offset <= (m - 1) * self.dt:

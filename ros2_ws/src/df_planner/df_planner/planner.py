@@ -13,6 +13,7 @@ import numpy as np
 from df_common.conventions import LEG_NAMES, NUM_LEGS
 from df_common.gait import GaitError
 from df_common.terrain import TerrainMap, load_map
+from df_common.validation import all_finite
 from df_common.types import Plan, RobotState
 
 from df_planner.beams import BeamGeometry
@@ -236,7 +237,7 @@ def _check_state(state: RobotState) -> None:
         if not isinstance(a, np.ndarray) or a.shape != (n,):
             raise PlanningError(f"robot state {name} must be an array of {n} numbers, got {np.shape(a)}")
         arrays.append(a)
-    if not (math.isfinite(float(state.t)) and np.isfinite(np.concatenate(arrays)).all()):
+    if not all_finite(state.t, *arrays):
         raise PlanningError(f"robot state at t={state.t} has NaN or infinite entries: no plan from it")
     if not float(state.quaternion @ state.quaternion) > 1e-12:
         raise PlanningError("robot state quaternion has zero norm: no plan from it")

@@ -6,6 +6,8 @@ here: they come from the URDF and SRDF."""
 import math
 from dataclasses import dataclass, field, fields
 
+from df_common.validation import check_number
+
 INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4")
 INTERFACES = ("ros", "unitree_dds")
 
@@ -167,24 +169,13 @@ class SimNodeParameters:
                 raise ValueError(f"{name} must be an integer in [16, 4096], got {v!r}")
 
 
-def _value(obj, name):
-    v = getattr(obj, name)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {v!r}")
-    return float(v)
-
-
 def _finite(obj, name, lo, hi):
-    v = _value(obj, name)
-    if not lo <= v <= hi:
-        raise ValueError(f"{name} must be within [{lo}, {hi}], got {v}")
+    check_number(name, getattr(obj, name), lo, hi)
 
 
 def _positive(obj, name, lo, hi):
-    v = _value(obj, name)
-    if not (v > lo if lo == 0.0 else v >= lo) or v > hi:
-        bracket = "(" if lo == 0.0 else "["
-        raise ValueError(f"{name} must be within {bracket}{lo}, {hi}], got {v}")
+    # a lower bound of 0 is open: the value must be positive
+    check_number(name, getattr(obj, name), lo, hi, lo_open=lo == 0.0)
 
 
 def _nonnegative(obj, name, hi):

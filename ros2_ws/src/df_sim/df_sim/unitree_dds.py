@@ -25,6 +25,7 @@ import numpy as np
 from df_common.conventions import NUM_JOINTS
 from df_common.rotations import matrix_to_rpy, quat_to_matrix
 from df_common.types import MODE_DAMPING, MODE_PASSIVE, MODE_WALK, LegCommand, RobotState
+from df_common.validation import all_finite
 from df_driver.unitree import motor_order
 from df_driver.unitree.bridge_core import LOWCMD_HEAD, LOWCMD_LEVEL_FLAG, MOTOR_MODE_SERVO
 from df_driver.unitree.codec import DecodeError, low_cmd_codec, low_state_codec
@@ -99,8 +100,8 @@ class SimulatedGo2Dds:
         if not self._cmd_crc.check(msg):
             self.counts.bad_crc += 1
             return None, f"CRC {msg['crc']:#010x} != {self._cmd_crc.compute(msg):#010x}"
-        if not all(np.all(np.isfinite(msg[k])) for k in ("motor_cmd.q", "motor_cmd.dq", "motor_cmd.kp",
-                                                          "motor_cmd.kd", "motor_cmd.tau")):
+        if not all_finite(*(msg[k] for k in ("motor_cmd.q", "motor_cmd.dq", "motor_cmd.kp", "motor_cmd.kd",
+                                             "motor_cmd.tau"))):
             self.counts.non_finite += 1
             return None, "non-finite motor command"
         self.counts.accepted += 1

@@ -27,6 +27,7 @@ import numpy as np
 
 from df_common.conventions import NUM_JOINTS
 from df_common.types import MODE_STAND_UP, LegCommand
+from df_common.validation import all_finite, check_number
 from df_driver.unitree import motor_order
 from df_driver.unitree.codec import DecodeError, low_cmd_codec, low_state_codec
 from df_driver.unitree.crc import low_cmd_crc, low_state_crc
@@ -46,12 +47,8 @@ DAMPING = "damping"
 E_STOP = "e_stop"
 
 
-def _check_range(p, name, lo, hi, integer=False):
-    v = getattr(p, name)
-    ok_type = isinstance(v, int) if integer else isinstance(v, (int, float))
-    if isinstance(v, bool) or not ok_type or not math.isfinite(v) or not lo <= v <= hi:
-        kind = "an integer" if integer else "a number"
-        raise ValueError(f"{name} must be {kind} in [{lo}, {hi}], got {v!r}")
+def _check_range(p, name, lo, hi):
+    check_number(name, getattr(p, name), lo, hi)
 
 
 @dataclass(frozen=True)
@@ -204,10 +201,9 @@ class Go2Bridge:
             accelerometer=np.asarray(msg["imu_state.accelerometer"], dtype=float),
             foot_force=foot_force,
             foot_contact=foot_force > self.params.contact_force_threshold)
-        finite = all(np.all(np.isfinite(a)) for a in (
-            state.joint_positions, state.joint_velocities, state.joint_torques, state.quaternion,
-            state.gyroscope, state.accelerometer))
-        if not finite or not 0.5 < np.linalg.norm(quat) < 1.5:
+        finite = all_finite(state.joint_positions, state.joint_velocities, state.joint_torques, state.quaternion,
+                            state.gyroscope, state.accelerometer)
+        if not finite or not 0.25 < float(quat @ quat) < 2.25:      # |q| within (0.5, 1.5)
             return self._reject_state("LowState with non-finite joint/IMU values or no valid quaternion")
         self.measured = state
         self.status.low_states += 1
@@ -221,7 +217,7 @@ class Go2Bridge:
         arrays = (cmd.position, cmd.velocity, cmd.kp, cmd.kd, cmd.torque)
         if any(np.shape(a) != (NUM_JOINTS,) for a in arrays):
             return self._reject_command(f"leg command arrays must have {NUM_JOINTS} entries")
-        if not all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays):
+        if not all_finite(*arrays):
             return self._reject_command("leg command with non-finite values")
         if np.any(np.asarray(cmd.kp) < 0) or np.any(np.asarray(cmd.kd) < 0):
             return self._reject_command("leg command with negative gains")
