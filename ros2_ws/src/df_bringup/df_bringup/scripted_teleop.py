@@ -6,7 +6,7 @@ import math
 from geometry_msgs.msg import Twist
 from rclpy.node import Node
 
-from df_common.node_support import log_parameters, run_node
+from df_common.node_support import InputLoop, log_parameters, run_node
 
 
 class TwistSchedule:
@@ -37,7 +37,10 @@ class ScriptedTeleop(Node):
         log_parameters(self)
         self.schedule = TwistSchedule(p["linear_x"], p["linear_y"], p["angular_z"], p["start_time"], p["ramp_time"])
         self.pub = self.create_publisher(Twist, "/cmd_vel", 10)
-        self.create_timer(1.0 / p["rate_hz"], self._tick)
+        # On sim time an executor would take each 500 Hz /clock message with a callback of its own;
+        # the input loop takes them itself and ticks at rate_hz of that clock.
+        self.loop = InputLoop(self)
+        self.loop.every(1.0 / p["rate_hz"], self._tick)
 
     def _tick(self):
         t = self.get_clock().now().nanoseconds * 1e-9
@@ -48,4 +51,4 @@ class ScriptedTeleop(Node):
 
 
 def main(args=None):
-    raise SystemExit(run_node(ScriptedTeleop, args))
+    raise SystemExit(run_node(ScriptedTeleop, args, run=lambda node: node.loop.spin()))

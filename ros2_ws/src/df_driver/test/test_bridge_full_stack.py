@@ -10,7 +10,7 @@ Two runs of it:
   /clock, and every node runs on sim time (use_sim_time): on the 2-core test machine, which also
   runs the robot's physics, the stack then has the CPU it would have beside a real robot;
 - marker `realtime` (python -m pytest -m realtime): everything on the wall clock at full speed,
-  exactly the hardware configuration (no /clock). On 2 cores it falls about half the time: the
+  exactly the hardware configuration (no /clock). On 2 cores it falls in about 7 runs of 10: the
   machine is saturated (docs/hardware.md and docs/benchmarks.md have the figures).
 
 Loopback only: ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST and a ROS domain of the test's own;
