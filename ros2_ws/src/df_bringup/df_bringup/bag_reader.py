@@ -20,6 +20,7 @@ from mcap.records import Channel, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from df_bringup.bag_writer import TRIAL_METADATA_RECORD
+from df_common.loop_timing import stamp_seconds
 
 
 class BagReadError(ValueError):
@@ -202,10 +203,6 @@ def read_topics(bag_dir, topics) -> dict:
 
 # --- the trial record -------------------------------------------------------------------------
 
-def _stamp(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
-
-
 def _arr(values, shape_tail=(), dtype=float):
     a = np.asarray(values, dtype=dtype)
     return a.reshape((len(values),) + tuple(shape_tail)) if len(values) else np.zeros((0,) + tuple(shape_tail), dtype)
@@ -300,7 +297,7 @@ def read_trial(bag_dir) -> TrialRecord:
 
     od = [m for _, m in rows["/odom"]]
     odom = OdomSeries(
-        _arr([_stamp(m.header) for m in od]),
+        _arr([stamp_seconds(m.header.stamp) for m in od]),
         _arr([(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z) for m in od], (3,)),
         _arr([(m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
                m.pose.pose.orientation.w) for m in od], (4,)),
@@ -308,13 +305,13 @@ def read_trial(bag_dir) -> TrialRecord:
         _arr([(m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z) for m in od], (3,)))
     st = [m for _, m in rows["/sim/status"]]
     sim_status = SimStatusSeries(
-        _arr([_stamp(m.header) for m in st]), _arr([m.fallen for m in st], dtype=bool),
+        _arr([stamp_seconds(m.header.stamp) for m in st]), _arr([m.fallen for m in st], dtype=bool),
         [m.fall_reason for m in st], _arr([m.fall_time for m in st]), _arr([m.base_x for m in st]),
         _arr([m.watchdog_active for m in st], dtype=bool), _arr([m.realtime_factor for m in st]),
         _arr([m.trial_seed for m in st], dtype=np.int64))
     pl = [m for _, m in rows["/plan"]]
     plan = PlanSeries(
-        _arr([_stamp(m.header) for m in pl]), _arr([m.valid for m in pl], dtype=bool),
+        _arr([stamp_seconds(m.header.stamp) for m in pl]), _arr([m.valid for m in pl], dtype=bool),
         _arr([np.asarray(m.foothold, float) for m in pl], (4, 3)),
         _arr([np.asarray(m.foothold_valid, bool) for m in pl], (4,), dtype=bool),
         _arr([np.asarray(m.liftoff_time, float) for m in pl], (4,)),
@@ -322,12 +319,12 @@ def read_trial(bag_dir) -> TrialRecord:
         _arr([m.clipped_footholds for m in pl], dtype=np.int64), [m.status for m in pl])
     mp = [m for _, m in rows["/mpc/forces"]]
     mpc = MpcSeries(
-        _arr([_stamp(m.header) for m in mp]), _arr([m.solve_time_ms for m in mp]),
+        _arr([stamp_seconds(m.header.stamp) for m in mp]), _arr([m.solve_time_ms for m in mp]),
         _arr([m.total_time_ms for m in mp]), _arr([m.iterations for m in mp], dtype=np.int64),
         _arr([m.fallback for m in mp], dtype=bool), _arr([m.fallback_count for m in mp], dtype=np.int64),
         _arr([_first_forces(m) for m in mp], (4, 3)), [m.status for m in mp])
     lc = [m for _, m in rows["/leg_command"]]
-    leg_command = LegCommandSeries(_arr([_stamp(m.header) for m in lc]), _arr([m.mode for m in lc], dtype=np.int64),
+    leg_command = LegCommandSeries(_arr([stamp_seconds(m.header.stamp) for m in lc]), _arr([m.mode for m in lc], dtype=np.int64),
                                    _arr([np.asarray(m.torque, float) for m in lc], (12,)))
     cv = rows["/cmd_vel"]
     cmd_vel = TwistSeries(log_ns["/cmd_vel"] * 1e-9,

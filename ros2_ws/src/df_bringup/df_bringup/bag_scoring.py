@@ -10,6 +10,7 @@ import numpy as np
 from df_bringup.bag_reader import Bag, read_trial
 from df_bringup.scoring import TrialTrace
 from df_common.conventions import JOINT_NAMES
+from df_common.loop_timing import stamp_ns, stamp_seconds
 
 
 def touchdowns_from_bag(bag_dir, kinematics=None):
@@ -22,7 +23,7 @@ def touchdowns_from_bag(bag_dir, kinematics=None):
     joints, odom, onsets = {}, {}, []
     was = None
     for topic, _, msg in bag.messages(["/joint_states", "/odom", "/foot_contacts"]):
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = stamp_ns(msg.header.stamp)
         if topic == "/foot_contacts":
             now = np.array(msg.in_contact, dtype=bool)
             if was is not None:
@@ -52,8 +53,7 @@ def forces_age_ms(bag_dir):
     for _, _, msg in bag.messages(["/leg_command"]):
         f = msg.forces_stamp
         if f.sec or f.nanosec:
-            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            ages.append((t - (f.sec + f.nanosec * 1e-9)) * 1e3)
+            ages.append((stamp_seconds(msg.header.stamp) - stamp_seconds(f)) * 1e3)
     return np.array(ages)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from df_bringup.process_group import NodeSpec, ProcessGroup
 from df_bringup.trial_config import TrialConfig, mpc_overrides, planner_overrides, share_config, sim_overrides
+from df_common.loop_timing import stamp_seconds
 from df_common.process_testing import loopback_env
 from df_common.terrain import resolve_map_path
 
@@ -107,7 +108,7 @@ class StatusWatcher:
     def sim_time(self) -> float:
         if self.last is None:
             return -1.0
-        return self.last.header.stamp.sec + self.last.header.stamp.nanosec * 1e-9
+        return stamp_seconds(self.last.header.stamp)
 
     def spin(self, seconds: float):
         import rclpy

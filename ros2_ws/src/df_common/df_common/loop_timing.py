@@ -15,6 +15,17 @@ def to_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time (or anything with sec and nanosec, e.g. a message read from a bag)
+    in integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def stamp_seconds(stamp) -> float:
+    """The same stamp in seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 @dataclass(frozen=True)
 class LoopTiming:
     control_dt: float = 0.002     # [s] state and leg-command period (500 Hz)

@@ -12,6 +12,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
 from df_common.conventions import JOINT_NAMES, NUM_LEGS
+from df_common.loop_timing import stamp_seconds
 from df_common.rotations import quat_to_matrix
 from df_common.types import GaitParameters, LegCommand, MpcSolution, Plan, RobotState
 
@@ -24,8 +25,7 @@ def time_to_msg(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def time_from_msg(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+time_from_msg = stamp_seconds        # the message side's name for it
 
 
 def _xyz(v):

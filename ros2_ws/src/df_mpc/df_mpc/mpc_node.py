@@ -11,7 +11,7 @@ it changes and every diagnostics_period).
 """
 
 from df_common import msg_conversions as conv
-from df_common.loop_timing import LoopTiming
+from df_common.loop_timing import LoopTiming, stamp_ns
 from df_common.node_support import OK, WARN, DiagnosticsReporter, InputLoop, declare_dataclass_parameters, \
     log_parameters, run_node, subscribe_robot_state
 from df_msgs.msg import MpcForces
@@ -24,10 +24,6 @@ from df_mpc.centroidal_model import body_model_from_urdf
 from df_mpc.monitor import MpcMonitor, input_problem
 from df_mpc.mpc import CentroidalMpc, MpcInputError, MpcSolveError
 from df_mpc.parameters import MpcNodeParameters, MpcParameters, check_node_and_mpc
-
-
-def _stamp_ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class MpcNode(Node):
@@ -107,7 +103,7 @@ class MpcNode(Node):
         js, odom = self._joint_state, self._odom
         if js is None or odom is None:
             return
-        t_ns = _stamp_ns(js.header.stamp)
+        t_ns = stamp_ns(js.header.stamp)
         # Simulation: the MPC tick's own state. Without match_stamps (hardware) state stamps fall
         # anywhere in a tick: each new state taken at a solve is solved from.
         if self.config.match_stamps and not self.timing.is_mpc_tick(t_ns * 1e-9):
@@ -115,7 +111,7 @@ class MpcNode(Node):
         block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every if self.config.match_stamps else t_ns
         if block == self._last_block or (self._pending is not None and self._pending[0] == block):
             return
-        odom_ns = _stamp_ns(odom.header.stamp)
+        odom_ns = stamp_ns(odom.header.stamp)
         if self.config.match_stamps and odom_ns != t_ns:
             return                         # the other half of this tick has not arrived yet
         skew = abs(t_ns - odom_ns) * 1e-9
@@ -131,7 +127,7 @@ class MpcNode(Node):
         block, t_ns, js, odom, contacts = self._pending
         t = t_ns * 1e-9
         if self.config.match_stamps and self._plan_msg is not None:
-            plan_ns = _stamp_ns(self._plan_msg.header.stamp)
+            plan_ns = stamp_ns(self._plan_msg.header.stamp)
             if plan_ns != t_ns and t - plan_ns * 1e-9 <= self.config.max_plan_age:
                 return                     # this tick's plan is still to come
         try:

@@ -15,7 +15,7 @@ the reason.
 from pathlib import Path
 
 from df_common import msg_conversions as conv
-from df_common.loop_timing import LoopTiming
+from df_common.loop_timing import LoopTiming, stamp_ns
 from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, InputLoop, declare_dataclass_parameters, \
     log_parameters, run_node, subscribe_robot_state
 from df_common.terrain import load_map
@@ -34,10 +34,6 @@ from df_planner.planner import FootstepPlanner, PlanningError
 from df_planner.terrain_msgs import map_text_msg, occupancy_grid_msg, twist_from_msg
 
 ZERO_TWIST = (0.0, 0.0, 0.0)
-
-
-def _stamp_ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class PlannerNode(Node):
@@ -101,7 +97,7 @@ class PlannerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_joint_state(self, msg):
         self._joint_state = msg
-        self._latest_state_t = _stamp_ns(msg.header.stamp) * 1e-9
+        self._latest_state_t = stamp_ns(msg.header.stamp) * 1e-9
         self._try_plan()
 
     def _on_odom(self, msg):
@@ -159,13 +155,13 @@ class PlannerNode(Node):
         js, odom = self._joint_state, self._odom
         if js is None or odom is None:
             return
-        t_ns = _stamp_ns(js.header.stamp)
+        t_ns = stamp_ns(js.header.stamp)
         # Simulation: once per MPC tick block. Real time: each poll of the timer with a new state
         # (state stamps then fall anywhere, and a late poll must not lose a plan).
         block = self.timing.tick_index(t_ns * 1e-9) // self.timing.mpc_every if self.config.match_stamps else t_ns
         if block == self._last_block:
             return
-        odom_ns = _stamp_ns(odom.header.stamp)
+        odom_ns = stamp_ns(odom.header.stamp)
         if self.config.match_stamps and odom_ns != t_ns:
             return                        # the other half of this tick has not arrived yet
         t = t_ns * 1e-9

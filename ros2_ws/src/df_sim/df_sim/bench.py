@@ -100,6 +100,7 @@ def _measure_clock(domain_id: str, duration: float, startup_timeout: float) -> d
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
+    from df_common.loop_timing import stamp_seconds
     from df_msgs.msg import SimStatus
 
     rclpy.init()
@@ -108,7 +109,7 @@ def _measure_clock(domain_id: str, duration: float, startup_timeout: float) -> d
     status = {}
 
     def on_clock(msg):
-        samples.append((time.monotonic(), msg.clock.sec + msg.clock.nanosec * 1e-9))
+        samples.append((time.monotonic(), stamp_seconds(msg.clock)))
 
     def on_status(msg):
         status.update(fallen=msg.fallen, fall_reason=msg.fall_reason, watchdog=msg.watchdog_active,
