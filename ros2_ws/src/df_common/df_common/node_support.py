@@ -49,6 +49,18 @@ OK, WARN, ERROR = 0, 1, 2
 _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
+def log_at(node, level: int, text: str) -> None:
+    """Log text at a diagnostic level (OK info, WARN warning, else error) on the node's logger.
+    rclpy binds a logging call site to one severity, so each level has a line of its own here."""
+    log = node.get_logger()
+    if level == OK:
+        log.info(text)
+    elif level == WARN:
+        log.warning(text)
+    else:
+        log.error(text)
+
+
 class DiagnosticsReporter:
     """Publishes diagnostic_msgs/DiagnosticArray on /diagnostics and logs a status only when its
     level or wording changes.
@@ -87,14 +99,7 @@ class DiagnosticsReporter:
         self._last_wall = time.monotonic()
         key = self._key(level, message)
         if key != self._last:
-            # rclpy binds a logging call site to one severity, so each level has its own line.
-            log = self._node.get_logger()
-            if level == OK:
-                log.info(message)
-            elif level == WARN:
-                log.warning(message)
-            else:
-                log.error(message)
+            log_at(self._node, level, message)
             self._last = key
         status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
                                   hardware_id="go2")

@@ -26,11 +26,11 @@ from df_common import msg_conversions as conv
 from df_common.go2_model import load_pinocchio_model
 from df_common.loop_timing import LoopTiming
 from df_common.node_support import DiagnosticsReporter, InputLoop, PolledSubscription, \
-    declare_dataclass_parameters, log_parameters, run_node
+    declare_dataclass_parameters, log_at, log_parameters, run_node
 from df_common.types import MODE_NAMES
 
 from df_driver.input_selection import InputSelector
-from df_driver.leg_controller import LEVEL_WARN, LegController
+from df_driver.leg_controller import LEVEL_OK, LEVEL_WARN, LegController
 from df_driver.parameters import DriverNodeParameters, DriverParameters
 from df_driver.state_sync import StateSync
 
@@ -110,18 +110,8 @@ class DriverNode(Node):
 
     def _note(self, text):
         if text != self._input_note:
-            self._log(LEVEL_WARN, text)
+            log_at(self, LEVEL_WARN, text)
         self._input_note = text
-
-    def _log(self, level, text):
-        # one call site per severity: rclpy refuses a call site whose severity changes
-        log = self.get_logger()
-        if level == 0:
-            log.info(text)
-        elif level == LEVEL_WARN:
-            log.warning(text)
-        else:
-            log.error(text)
 
     # --- the tick --------------------------------------------------------------------------------
     def _state(self, messages):
@@ -157,7 +147,7 @@ class DriverNode(Node):
     # --- modes -----------------------------------------------------------------------------------
     def _request(self, mode):
         ok, message = self.controller.request_mode(mode)
-        self._log(0 if ok else LEVEL_WARN, f"mode request {mode!r}: {message}")
+        log_at(self, LEVEL_OK if ok else LEVEL_WARN, f"mode request {mode!r}: {message}")
         return ok, message
 
     def _on_mode_topic(self, msg):

@@ -404,12 +404,9 @@ class LegController:
         if forces is None:
             return "no MPC forces yet"
         age = t - forces.t
-        if not math.isfinite(age):
-            return "MPC forces stamp non-finite"
-        if age > p.forces_max_age:
-            return f"MPC forces are {age:.2f} s old (max {p.forces_max_age:.2f})"
-        if age < -p.future_tolerance:
-            return f"MPC forces are stamped {-age:.3f} s in the future"
+        problem = _age_problem("MPC forces", "are", age, p.forces_max_age, p.future_tolerance)
+        if problem:
+            return problem
         if forces is not self._forces_validated:      # shape and finiteness once per solution
             self._forces_validated = forces
             self._forces_invalid = _forces_malformed(forces)
@@ -428,13 +425,9 @@ class LegController:
             return "no plan yet"
         if not plan.valid:
             return f"plan not valid ({plan.status or 'no reason given'})"
-        age = t - plan.t0
-        if not math.isfinite(age):
-            return "plan stamp non-finite"
-        if age > p.plan_max_age:
-            return f"plan is {age:.2f} s old (max {p.plan_max_age:.2f})"
-        if age < -p.future_tolerance:
-            return f"plan is stamped {-age:.3f} s in the future"
+        problem = _age_problem("plan", "is", t - plan.t0, p.plan_max_age, p.future_tolerance)
+        if problem:
+            return problem
         if plan is not self._checked_plan:
             self._checked_plan = plan
             self._checked_plan_problem = _plan_problem(plan)
@@ -487,6 +480,18 @@ def _state_problem(state) -> str:
 
 
 _STATE_SHAPES = ((3,), (4,), (3,), (3,), (NUM_JOINTS,), (NUM_JOINTS,), (NUM_LEGS,))
+
+
+def _age_problem(what, verb, age, max_age, future_tolerance) -> str:
+    """Why an input of this age is not usable ("" if it is): a non-finite stamp, older than
+    max_age, or stamped more than future_tolerance ahead of the state."""
+    if not math.isfinite(age):
+        return f"{what} stamp non-finite"
+    if age > max_age:
+        return f"{what} {verb} {age:.2f} s old (max {max_age:.2f})"
+    if age < -future_tolerance:
+        return f"{what} {verb} stamped {-age:.3f} s in the future"
+    return ""
 
 
 def _forces_malformed(forces) -> str:

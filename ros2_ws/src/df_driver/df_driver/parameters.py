@@ -78,27 +78,27 @@ class DriverParameters:
             if not isinstance(v, (list, tuple)) or len(v) != 3:
                 raise ValueError(f"{name} must be a list [hip, thigh, calf] of 3 numbers, got {v!r}")
             for x in v:
-                _check(name, x, 0.0, 500.0)
+                check_number(name, x, 0.0, 500.0)
             setattr(self, name, [float(x) for x in v])
-        _check("damping_kd", self.damping_kd, 0.0, 50.0, lo_open=True)
-        _check("stand_up_duration", self.stand_up_duration, 0.1, 10.0)
-        _check("sit_down_duration", self.sit_down_duration, 0.1, 10.0)
-        _check("stand_transition_duration", self.stand_transition_duration, 0.05, 10.0)
-        _check("ramp_initial_gain_fraction", self.ramp_initial_gain_fraction, 0.0, 1.0)
-        _check("ramp_gain_fraction_of_duration", self.ramp_gain_fraction_of_duration, 0.0, 1.0, lo_open=True)
-        _check("lying_thigh", self.lying_thigh, -math.pi, 2 * math.pi)
-        _check("lying_calf", self.lying_calf, -math.pi, math.pi)
-        _check("plan_max_age", self.plan_max_age, 0.0, 10.0, lo_open=True)
-        _check("forces_max_age", self.forces_max_age, 0.0, 10.0, lo_open=True)
-        _check("future_tolerance", self.future_tolerance, 0.0, 1.0)
-        _check("swing_cartesian_kp", self.swing_cartesian_kp, 0.0, 20000.0)
-        _check("swing_cartesian_kd", self.swing_cartesian_kd, 0.0, 500.0)
-        _check("swing_joint_kp_max", self.swing_joint_kp_max, 0.0, 1000.0)
-        _check("swing_joint_kd_max", self.swing_joint_kd_max, 0.0, 50.0)
-        _check("early_touchdown_phase", self.early_touchdown_phase, 0.0, 1.0)
-        _check("late_touchdown_rate", self.late_touchdown_rate, 0.0, 5.0)
-        _check("late_touchdown_max_depth", self.late_touchdown_max_depth, 0.0, 0.3)
-        _check("velocity_damping", self.velocity_damping, 0.0, 0.2)
+        check_number("damping_kd", self.damping_kd, 0.0, 50.0, lo_open=True)
+        check_number("stand_up_duration", self.stand_up_duration, 0.1, 10.0)
+        check_number("sit_down_duration", self.sit_down_duration, 0.1, 10.0)
+        check_number("stand_transition_duration", self.stand_transition_duration, 0.05, 10.0)
+        check_number("ramp_initial_gain_fraction", self.ramp_initial_gain_fraction, 0.0, 1.0)
+        check_number("ramp_gain_fraction_of_duration", self.ramp_gain_fraction_of_duration, 0.0, 1.0, lo_open=True)
+        check_number("lying_thigh", self.lying_thigh, -math.pi, 2 * math.pi)
+        check_number("lying_calf", self.lying_calf, -math.pi, math.pi)
+        check_number("plan_max_age", self.plan_max_age, 0.0, 10.0, lo_open=True)
+        check_number("forces_max_age", self.forces_max_age, 0.0, 10.0, lo_open=True)
+        check_number("future_tolerance", self.future_tolerance, 0.0, 1.0)
+        check_number("swing_cartesian_kp", self.swing_cartesian_kp, 0.0, 20000.0)
+        check_number("swing_cartesian_kd", self.swing_cartesian_kd, 0.0, 500.0)
+        check_number("swing_joint_kp_max", self.swing_joint_kp_max, 0.0, 1000.0)
+        check_number("swing_joint_kd_max", self.swing_joint_kd_max, 0.0, 50.0)
+        check_number("early_touchdown_phase", self.early_touchdown_phase, 0.0, 1.0)
+        check_number("late_touchdown_rate", self.late_touchdown_rate, 0.0, 5.0)
+        check_number("late_touchdown_max_depth", self.late_touchdown_max_depth, 0.0, 0.3)
+        check_number("velocity_damping", self.velocity_damping, 0.0, 0.2)
         for name in ("damping_kd", "stand_up_duration", "sit_down_duration", "stand_transition_duration",
                      "ramp_initial_gain_fraction", "ramp_gain_fraction_of_duration", "lying_thigh",
                      "lying_calf", "plan_max_age", "forces_max_age", "future_tolerance",
@@ -139,15 +139,15 @@ class DriverNodeParameters:
         for name in ("match_stamps", "synchronous"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        _check("contacts_timeout", self.contacts_timeout, 0.0, 1.0)
-        _check("odom_max_age", self.odom_max_age, 0.0, 1.0, lo_open=True)
-        _check("control_dt", self.control_dt, 0.0005, 0.02)
+        check_number("contacts_timeout", self.contacts_timeout, 0.0, 1.0)
+        check_number("odom_max_age", self.odom_max_age, 0.0, 1.0, lo_open=True)
+        check_number("control_dt", self.control_dt, 0.0005, 0.02)
         for name, lo, hi in (("mpc_every", 1, 100), ("latency_ticks", 0, 100)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
-        _check("sync_wait_timeout", self.sync_wait_timeout, 0.0, 10.0, lo_open=True)
-        _check("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)
+        check_number("sync_wait_timeout", self.sync_wait_timeout, 0.0, 10.0, lo_open=True)
+        check_number("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)
         for name in ("contacts_timeout", "odom_max_age", "control_dt", "sync_wait_timeout", "diagnostics_period"):
             setattr(self, name, float(getattr(self, name)))
 
@@ -158,7 +158,3 @@ class DriverNodeParameters:
         if unknown:
             raise ValueError(f"unknown driver node parameter(s) {unknown}; known: {sorted(names)}")
         return cls(**values)
-
-
-def _check(name, value, lo, hi, lo_open=False):
-    check_number(name, value, lo, hi, lo_open=lo_open)

@@ -30,7 +30,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from df_common import msg_conversions as conv
 from df_common.node_support import ERROR, OK, WARN, InputWaiter, PolledSubscription, declare_dataclass_parameters, \
-    log_parameters, run_node
+    log_at, log_parameters, run_node
 from df_common.terrain import load_map
 from df_msgs.msg import FootContacts, LegCommand, SimStatus
 from df_msgs.srv import ResetSim
@@ -203,13 +203,7 @@ class SimNode(Node):
         if (level, message) == self._last_report:
             return
         self._last_report = (level, message)
-        # One call site per severity: rclpy refuses to change a call site's severity.
-        if level == OK:
-            self.get_logger().info(message)
-        elif level == WARN:
-            self.get_logger().warning(message)
-        else:
-            self.get_logger().error(message)
+        log_at(self, level, message)
         self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
