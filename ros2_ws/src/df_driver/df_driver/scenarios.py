@@ -90,3 +90,13 @@ def stand_up_to_walk(controller, model, t=0.0, tick=0.002, max_time=10.0) -> flo
         if st.mode != MODE_STAND_UP and st.requested == MODE_WALK:
             return t
     raise RuntimeError(f"the controller did not get ready to walk within {max_time} s: {controller.status}")
+
+
+def walking_controller(model, **overrides):
+    """(controller, t): a LegController (stand-up shortened to 0.1 s, other parameters as given)
+    stood up on the standing pose until it is ready to walk, and the time of its next tick."""
+    from df_driver.leg_controller import LegController
+    from df_driver.parameters import DriverParameters
+
+    controller = LegController(DriverParameters(stand_up_duration=0.1, **overrides), model)
+    return controller, stand_up_to_walk(controller, model)

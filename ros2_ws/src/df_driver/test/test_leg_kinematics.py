@@ -7,13 +7,8 @@ import pinocchio as pin
 import pytest
 
 from df_common.conventions import FOOT_FRAMES
-from df_common.go2_model import load_pinocchio_model, standing_configuration
+from df_common.go2_model import standing_configuration
 from df_driver.leg_kinematics import go2_leg_kinematics, solve3
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_pinocchio_model()
 
 
 @pytest.fixture(scope="module")

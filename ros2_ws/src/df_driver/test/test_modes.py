@@ -3,19 +3,14 @@
 import numpy as np
 import pytest
 
-from df_common.go2_model import load_pinocchio_model, standing_configuration
-from df_common.types import (MODE_DAMPING, MODE_PASSIVE, MODE_SIT_DOWN, MODE_STAND, MODE_STAND_UP,
+from df_common.go2_model import standing_configuration
+from df_common.types import (MODE_DAMPING, MODE_PASSIVE, MODE_SIT_DOWN, MODE_STAND, MODE_STAND_UP, 
                              MODE_WALK)
 from df_driver.leg_controller import LEVEL_OK, LEVEL_WARN, LegController
 from df_driver.parameters import DriverParameters
 from df_driver.scenarios import foot_positions_world, robot_state, stand_up_to_walk, trot_plan, weight_forces
 
 TICK = 0.002
-
-
-@pytest.fixture(scope="module")
-def model():
-    return load_pinocchio_model()
 
 
 def _random_pose(model, rng):

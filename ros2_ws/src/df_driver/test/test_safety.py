@@ -5,23 +5,16 @@ import math
 import numpy as np
 import pytest
 
-from df_common.go2_model import load_pinocchio_model, standing_configuration
+from df_common.go2_model import standing_configuration
 from df_common.types import MODE_DAMPING, MODE_STAND, MODE_WALK, MpcSolution
-from df_driver.leg_controller import LEVEL_ERROR, LegController
-from df_driver.parameters import DriverParameters
-from df_driver.scenarios import foot_positions_world, robot_state, stand_up_to_walk, trot_plan, weight_forces
+from df_driver.leg_controller import LEVEL_ERROR
+from df_driver.scenarios import foot_positions_world, robot_state, trot_plan, walking_controller, weight_forces
 
 TICK = 0.002
 
 
-@pytest.fixture(scope="module")
-def model():
-    return load_pinocchio_model()
-
-
 def _walking(model, **overrides):
-    ctrl = LegController(DriverParameters(stand_up_duration=0.1, **overrides), model)
-    t = stand_up_to_walk(ctrl, model)
+    ctrl, t = walking_controller(model, **overrides)
     state = robot_state(model, t, contact=(False, True, True, False))
     plan = trot_plan(t, foot_positions_world(model, state), swing_legs=(0, 3))
     forces = weight_forces(model, t, (1, 2))

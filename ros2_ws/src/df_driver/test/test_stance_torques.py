@@ -2,28 +2,15 @@
 
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from df_common.conventions import FOOT_FRAMES, NUM_LEGS
-from df_common.go2_model import load_pinocchio_model, standing_configuration
+from df_common.go2_model import standing_configuration
 from df_common.rotations import quat_to_matrix
 from df_common.types import MODE_WALK, MpcSolution
-from df_driver.leg_controller import LegController
-from df_driver.parameters import DriverParameters
-from df_driver.scenarios import foot_positions_world, robot_state, stand_up_to_walk, trot_plan
+from df_driver.scenarios import foot_positions_world, robot_state, trot_plan, walking_controller
 
 TICK = 0.002
 
-
-@pytest.fixture(scope="module")
-def model():
-    return load_pinocchio_model()
-
-
-def _walking(model, **overrides):
-    ctrl = LegController(DriverParameters(stand_up_duration=0.1, **overrides), model)
-    t = stand_up_to_walk(ctrl, model)
-    return ctrl, t
 
 
 def _pin_q_v(state):
@@ -54,7 +41,7 @@ def _virtual_work_torques(model, q, forces, eps=1e-6):
 def test_stance_torque_is_virtual_work_of_the_force_plus_leg_dynamics(model):
     """At random base poses, twists and joint configurations, the stance torque equals
     -f . dp/dq (finite differences of the foot positions) plus the legs' h(q, v) rows."""
-    ctrl, t = _walking(model)
+    ctrl, t = walking_controller(model)
     rng = np.random.default_rng(5)
     data = model.createData()
     q_stand = standing_configuration(model)[7:]
@@ -80,7 +67,7 @@ def test_stance_torque_is_virtual_work_of_the_force_plus_leg_dynamics(model):
 def test_sign_convention_weight_on_a_standing_leg(model):
     """Ground pushing the foot up (+z) needs the knee to extend against it: the calf torque of a
     standing Go2 leg carrying weight is positive (knee angles are negative, extension raises it)."""
-    ctrl, t = _walking(model, stance_nonlinear_effects=False)
+    ctrl, t = walking_controller(model, stance_nonlinear_effects=False)
     state = robot_state(model, t)
     forces = np.zeros((15, NUM_LEGS, 3))
     forces[:, :, 2] = 40.0
@@ -100,7 +87,7 @@ def test_sign_convention_weight_on_a_standing_leg(model):
 
 
 def test_stance_pd_holds_the_configuration_and_keeps_the_foot_still(model):
-    ctrl, t = _walking(model)
+    ctrl, t = walking_controller(model)
     state = robot_state(model, t, linear_velocity=(0.4, -0.1, 0.05), angular_velocity=(0.2, -0.3, 0.5),
                         joints=standing_configuration(model)[7:] + 0.05)
     plan = trot_plan(t, foot_positions_world(model, state), swing_legs=())
@@ -121,7 +108,7 @@ def test_stance_pd_holds_the_configuration_and_keeps_the_foot_still(model):
 
 
 def test_forces_are_taken_from_the_solution_step_at_the_current_time(model):
-    ctrl, t = _walking(model, stance_nonlinear_effects=False)
+    ctrl, t = walking_controller(model, stance_nonlinear_effects=False)
     state = robot_state(model, t)
     plan = trot_plan(t, foot_positions_world(model, state), swing_legs=())
     forces = np.zeros((15, NUM_LEGS, 3))

@@ -8,24 +8,13 @@ import pytest
 
 from df_common.conventions import FOOT_FRAMES, NUM_LEGS
 from df_common.gait import in_stance, make_gait
-from df_common.go2_model import load_pinocchio_model, standing_configuration, urdf_path
+from df_common.go2_model import standing_configuration, urdf_path
 from df_common.swing import swing_point
 from df_common.types import MODE_WALK, MpcSolution, Plan
-from df_driver.leg_controller import LegController
-from df_driver.parameters import DriverParameters
-from df_driver.scenarios import foot_positions_world, robot_state, stand_up_to_walk, trot_plan, weight_forces
+from df_driver.scenarios import foot_positions_world, robot_state, trot_plan, walking_controller, weight_forces
 
 TICK = 0.002
 
-
-@pytest.fixture(scope="module")
-def model():
-    return load_pinocchio_model()
-
-
-def _walking(model, **overrides):
-    ctrl = LegController(DriverParameters(stand_up_duration=0.1, **overrides), model)
-    return ctrl, stand_up_to_walk(ctrl, model)
 
 
 def _zero_forces(t):
@@ -35,7 +24,7 @@ def _zero_forces(t):
 def test_swing_foot_follows_the_trajectory_and_lands_on_the_foothold(model):
     """Kinematically: the joints follow the IK targets while the base translates and yaws; the
     foot is on swing_point at every tick and on the foothold at the scheduled touchdown."""
-    ctrl, t0 = _walking(model)
+    ctrl, t0 = walking_controller(model)
     v = np.array([0.4, 0.05, 0.0])
     yaw_rate = 0.3
     base0 = robot_state(model, t0).position
@@ -71,7 +60,7 @@ def test_swing_foot_follows_the_trajectory_and_lands_on_the_foothold(model):
 
 
 def test_swing_velocity_targets_give_the_trajectory_velocity(model):
-    ctrl, t0 = _walking(model)
+    ctrl, t0 = walking_controller(model)
     lin, ang = np.array([0.3, -0.1, 0.02]), np.array([0.1, -0.2, 0.4])
     state = robot_state(model, t0, rpy=(0.05, -0.03, 0.2), linear_velocity=lin, angular_velocity=ang,
                         contact=(False, True, True, False))
@@ -95,7 +84,7 @@ def test_swing_velocity_targets_give_the_trajectory_velocity(model):
 
 
 def test_swing_joint_gains_are_the_cartesian_gains_through_the_jacobian(model):
-    ctrl, t0 = _walking(model, swing_joint_kp_max=1000.0, swing_joint_kd_max=50.0)
+    ctrl, t0 = walking_controller(model, swing_joint_kp_max=1000.0, swing_joint_kd_max=50.0)
     state = robot_state(model, t0, contact=(False, True, True, False))
     plan = trot_plan(t0, foot_positions_world(model, state), swing_legs=(0, 3))
     cmd = ctrl.step(state, plan, weight_forces(model, t0, (1, 2)))
@@ -117,7 +106,7 @@ def test_swing_lands_within_1cm_under_motor_pd_dynamics(model):
     fixed = pin.buildModelFromUrdf(str(urdf_path()))
     fdata = fixed.createData()
     assert tuple(fixed.names[1:]) == tuple(model.names[2:])
-    ctrl, t = _walking(model)
+    ctrl, t = walking_controller(model)
     base = standing_configuration(model)[:3]
     q = standing_configuration(model)[7:].copy()
     dq = np.zeros(12)
@@ -153,7 +142,7 @@ def test_swing_lands_within_1cm_under_motor_pd_dynamics(model):
 
 
 def test_early_touchdown_ends_the_swing(model):
-    ctrl, t0 = _walking(model)
+    ctrl, t0 = walking_controller(model)
     state = robot_state(model, t0, contact=(False, True, True, False))
     plan = trot_plan(t0, foot_positions_world(model, state), swing_legs=(0, 3))
     td = plan.touchdown_time[0]
@@ -176,7 +165,7 @@ def test_early_touchdown_ends_the_swing(model):
 
 
 def test_late_touchdown_keeps_reaching_down(model):
-    ctrl, t0 = _walking(model)
+    ctrl, t0 = walking_controller(model)
     p = ctrl.params
     state = robot_state(model, t0, contact=(False, True, True, False))
     plan = trot_plan(t0, foot_positions_world(model, state), swing_legs=(0, 3))
@@ -205,7 +194,7 @@ def test_late_touchdown_keeps_reaching_down(model):
     ctrl.step(robot_state(model, t, contact=(True, True, True, True)), plan, forces)
     assert ctrl.status.swing_legs == ()
     # a foot that never finds ground stops reaching at the configured depth
-    ctrl2, t0 = _walking(model)
+    ctrl2, t0 = walking_controller(model)
     plan2 = trot_plan(t0, foot_positions_world(model, robot_state(model, t0)), swing_legs=(0,))
     t = t0
     t_end = plan2.touchdown_time[0] + p.late_touchdown_max_depth / p.late_touchdown_rate + 0.01
@@ -221,7 +210,7 @@ def test_stance_rule_agrees_with_the_gait_and_the_plan_contact_schedule(model):
     timed by the gait gives the gait's stance set at every instant (df_common.gait.in_stance with
     phase gait_phase + (t - t0)/T), hence plan.contact[k] (df_planner: stance at the step's
     midpoint t0 + (k + 0.5) dt) at each step's midpoint."""
-    ctrl, t0 = _walking(model, use_foot_contacts=False)
+    ctrl, t0 = walking_controller(model, use_foot_contacts=False)
     gait = make_gait("walk", 0.75, 0.15)
     T = gait.period
     phase0 = 0.3
@@ -260,7 +249,7 @@ def test_stance_rule_agrees_with_the_gait_and_the_plan_contact_schedule(model):
 def test_a_standing_plan_without_swings_is_walked_on_all_four_feet(model):
     """df_planner's standing gait gives liftoff_time = touchdown_time = +inf: no swing, all legs
     in stance, the MPC's forces applied."""
-    ctrl, t0 = _walking(model)
+    ctrl, t0 = walking_controller(model)
     state = robot_state(model, t0)
     plan = trot_plan(t0, foot_positions_world(model, state), swing_legs=())
     plan.liftoff_time[:] = np.inf
@@ -273,7 +262,7 @@ def test_a_standing_plan_without_swings_is_walked_on_all_four_feet(model):
 def test_base_attitude_is_accounted_in_swing_targets(model):
     """The same world target gives different joint targets when the base is rolled: targets are
     taken relative to the measured base pose."""
-    ctrl, t0 = _walking(model)
+    ctrl, t0 = walking_controller(model)
     feet = foot_positions_world(model, robot_state(model, t0))
     plan = trot_plan(t0, feet, swing_legs=(0, 3))
     flat = ctrl.step(robot_state(model, t0, contact=(False, True, True, False)), plan, weight_forces(model, t0, (1, 2)))
