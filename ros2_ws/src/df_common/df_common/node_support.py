@@ -130,7 +130,6 @@ class PolledSubscription:
             def ending_execution(self, entity):
                 pass
 
-        self.topic = topic
         self.subscription = node.create_subscription(msg_type, topic, _never_called, qos,
                                                      callback_group=_TakenByOwner())
 
@@ -217,9 +216,6 @@ class InputLoop:
         """callback() every `period` seconds of the node's clock (sim time with use_sim_time)."""
         self._periodic.append([None, period, callback])
 
-    def _sim_time(self) -> bool:
-        return bool(self.node.get_parameter("use_sim_time").value)
-
     def spin(self) -> None:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -228,7 +224,7 @@ class InputLoop:
         node = self.node
         context = node.context
         inputs = list(self._inputs)
-        sim_time = self._sim_time()
+        sim_time = bool(node.get_parameter("use_sim_time").value)
         if sim_time:
             clock_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)   # as rclpy's TimeSource
             inputs.insert(0, (PolledSubscription(node, Clock, "/clock", clock_qos), node._time_source.clock_callback))
