@@ -47,5 +47,5 @@ driver_node:
     control_dt: 0.002               # [s] state tick (df_common.loop_timing), as df_planner's and df_mpc's
     mpc_every: 4                    # MPC tick every 4th state tick: 125 Hz of sim time
     latency_ticks: 1                # plan and forces are applied 1 tick after the state they came from
-    sync_wait_timeout: 0.2          # [s] wall time: longest wait for them before applying the newest
+    sync_wait_timeout: 0.5          # [s] wall time: longest wait for them before applying the newest (< df_sim's sync_timeout)
     diagnostics_period: 1.0         # [s] wall time between periodic /diagnostics
