@@ -112,9 +112,10 @@ class DiagnosticsReporter:
 
 class PolledSubscription:
     """A subscription whose messages the node takes itself instead of an executor callback per
-    message: rclpy's spin_once costs 0.3-0.9 ms, which at 500 Hz and several inputs is more than a
-    2-core machine has. Its reader keeps `depth` messages (KEEP_LAST of its QoS). Take them as they
-    come (`take`, with an InputWaiter or an InputLoop), or the newest only when needed (`take_latest`)."""
+    message: rclpy's spin_once costs 0.35-0.85 ms here (docs/sim.md), which at 500 Hz and several
+    inputs is more than a 2-core machine has. Its reader keeps `depth` messages (KEEP_LAST of its
+    QoS). Take them as they come (`take`, with an InputWaiter or an InputLoop), or the newest only
+    when needed (`take_latest`)."""
 
     def __init__(self, node, msg_type, topic: str, qos):
         from rclpy.callback_groups import CallbackGroup
