@@ -2,7 +2,7 @@
 `ros2 launch` here): df_sim as a Go2 on its Unitree DDS interface (or nothing, with --robot: the
 real Go2), planner, MPC, driver (owning the Go2 link), recorder and plan markers; optionally a
 scripted teleop. All on the wall clock, as on the robot. --synchronous instead runs the sim in
-lockstep with the stack over ROS topics on sim time (as trials do). Watches the processes; on
+lockstep with the stack over the same Go2 link, on sim time (as trials do). Watches the processes; on
 SIGINT, or when any one dies, stops them all and exits (non-zero when a node died)."""
 
 import argparse
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from df_bringup.process_group import NodeSpec, ProcessGroup
 from df_bringup.recording import code_version
-from df_bringup.trial_config import share_config
+from df_bringup.trial_config import SIM_LINK_SETTINGS, share_config
 from df_common.process_testing import loopback_env
 from df_common.terrain import load_map, resolve_map_path
 
@@ -24,7 +24,9 @@ def specs(a):
     lockstep = a.synchronous and not a.robot
     sim_time = {"use_sim_time": lockstep}
     stamps = {"match_stamps": lockstep}
-    link = {"link": "ros", "synchronous": True} if lockstep else {"link": "go2"}
+    link = {"link": "go2", "synchronous": lockstep}
+    if not a.robot:
+        link.update(SIM_LINK_SETTINGS)    # df_sim's Go2 starts standing (df_bringup.trial_config says why)
     driver_files = [share_config("df_driver", "df_driver.yaml")] + ([a.robot_params] if a.robot_params else [])
     out = [
         NodeSpec("df_planner", "planner_node", params_files=[share_config("df_planner", "df_planner.yaml")],
@@ -45,7 +47,7 @@ def specs(a):
     if a.speed is not None:
         out.append(NodeSpec("df_bringup", "scripted_teleop", parameters=dict(sim_time, linear_x=a.speed)))
     if not a.robot:
-        sim = {"synchronous": True} if lockstep else {"interface": "unitree_dds"}
+        sim = {"interface": "unitree_dds", "synchronous": lockstep}
         out.append(NodeSpec("df_sim", "sim_node", params_files=[share_config("df_sim", "df_sim.yaml")],
                             parameters=dict(map=map_path, **sim, viewer=a.viewer)))
     return out

@@ -12,8 +12,8 @@ process's share of a core."""
 from pathlib import Path
 
 from df_bringup.process_group import NodeSpec
-from df_bringup.trial_config import TrialConfig, driver_overrides, mpc_overrides, planner_overrides, share_config, \
-    sim_overrides
+from df_bringup.trial_config import SIM_LINK_SETTINGS, TrialConfig, driver_overrides, mpc_overrides, \
+    planner_overrides, share_config, sim_overrides
 
 # The driver's LowState-to-LowCmd deadline, as the simulated Go2 judges it (df_sim.unitree_dds).
 SIM_DIAGNOSTICS = "df_sim: simulation"
@@ -27,18 +27,6 @@ MPC_DIAGNOSTICS = "df_mpc: mpc_node"
 # other work on the machine makes the planner stop the robot); recorder and viewers on the default
 # scheduler take what is left.
 REALTIME_PRIORITIES = {"sim_node": 80, "driver_node": 70, "mpc_node": 60, "planner_node": 50, "teleop": 40}
-
-
-# The link's settings that differ from the robot's defaults for df_sim's Go2, and why:
-SIM_LINK_SETTINGS = {
-    # the simulated Go2 starts standing, held at the start pose (a real one starts lying): a 1 s
-    # gain ramp from zero lets it sag onto the platform before the stand-up holds it
-    "go2.gain_ramp_time": 0.05,
-    # the driver's swing gains reach swing_joint_kp_max 250 N m/rad (docs/hardware.md, step 8);
-    # the robot default of 100 clips them during swing
-    "go2.kp_max": 250.0,
-}
-
 
 
 def go2_dds_domain(ros_domain: int) -> int:

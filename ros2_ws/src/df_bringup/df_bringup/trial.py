@@ -15,9 +15,9 @@ from pathlib import Path
 
 from df_bringup.process_group import NodeSpec, ProcessGroup
 from df_bringup.recording import code_version, default_bag_dir
-from df_bringup.trial_config import (TrialConfig, add_push_arguments, driver_overrides, mpc_overrides,
-                                     parse_overrides, planner_overrides, push_arguments, push_fields, share_config,
-                                     sim_overrides, trial_variation)
+from df_bringup.trial_config import (SIM_LINK_SETTINGS, TrialConfig, add_push_arguments, driver_overrides,
+                                     mpc_overrides, parse_overrides, planner_overrides, push_arguments, push_fields,
+                                     share_config, sim_overrides, trial_variation)
 from df_common.process_testing import loopback_env
 from df_common.terrain import resolve_map_path
 
@@ -80,12 +80,20 @@ NODE_START_TIMEOUT_S = 60.0
 VIEWER_NODES = ("robot_state_publisher_node", "plan_markers_node")
 
 
-def node_specs(cfg: TrialConfig, bag_dir: Path, metadata: dict):
+def node_specs(cfg: TrialConfig, bag_dir: Path, metadata: dict, dds_domain: int = 1):
+    """A lockstep trial's nodes: df_sim as a Go2 on the Unitree DDS domain `dds_domain`, synchronous,
+    answered by the driver's robot link in lockstep (docs/interfaces.md, "Lockstep over the Go2 link"),
+    the link's settings for df_sim's Go2 (SIM_LINK_SETTINGS) as in every trial."""
     map_path = str(resolve_map_path(cfg.map).resolve())
     common = {"use_sim_time": True}
-    # The sim holds t = 0 until the driver and the recorder listen to its state (planner and MPC
-    # take /robot_state from the driver, and are waited for before the sim starts).
-    sim_params = dict(common, map=map_path, synchronous=True, start_subscribers=2, **sim_overrides(cfg))
+    # The sim holds t = 0 until the driver and the recorder listen to its motion capture and the
+    # recorder and the trial to its status; the driver answers the first state once the recorder
+    # listens to its bag topics (planner and MPC take /robot_state from the driver, and are waited
+    # for before the sim starts).
+    sim_params = dict(common, map=map_path, synchronous=True, start_subscribers=2, interface="unitree_dds",
+                      **{"dds.domain_id": dds_domain}, **sim_overrides(cfg))
+    driver_params = dict(common, link="go2", synchronous=True, start_subscribers=1,
+                         **{"go2.dds.domain_id": dds_domain}, **SIM_LINK_SETTINGS, **driver_overrides(cfg))
     return {
         "recorder_node": NodeSpec("df_bringup", "recorder_node",
                                   params_files=[share_config("df_bringup", "df_bringup.yaml")],
@@ -96,7 +104,7 @@ def node_specs(cfg: TrialConfig, bag_dir: Path, metadata: dict):
         "mpc_node": NodeSpec("df_mpc", "mpc_node", params_files=[share_config("df_mpc", "df_mpc.yaml")],
                              parameters=dict(common, **mpc_overrides(cfg))),
         "driver_node": NodeSpec("df_driver", "driver_node", params_files=[share_config("df_driver", "df_driver.yaml")],
-                                parameters=dict(common, synchronous=True, **driver_overrides(cfg))),
+                                parameters=driver_params),
         "scripted_teleop": NodeSpec("df_bringup", "scripted_teleop",
                                     parameters=dict(common, linear_x=cfg.speed, start_time=cfg.twist_start,
                                                     ramp_time=cfg.twist_ramp, rate_hz=cfg.teleop_rate_hz)),
@@ -157,8 +165,8 @@ def trial_node_specs(cfg: TrialConfig, bag_dir: Path, metadata: dict, realtime: 
 
     from df_bringup.realtime_trial import go2_dds_domain, realtime_node_specs
 
-    specs = node_specs(cfg, bag_dir, metadata)
     if not realtime:
+        specs = node_specs(cfg, bag_dir, metadata, go2_dds_domain(ros_domain))
         if not viewers:
             for name in VIEWER_NODES:
                 del specs[name]

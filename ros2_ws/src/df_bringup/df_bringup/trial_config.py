@@ -253,6 +253,27 @@ def driver_overrides(cfg: TrialConfig) -> dict:
     return {"state_source": cfg.state_source}
 
 
+# The link's settings that differ from the robot's defaults for df_sim's Go2, in every trial (the
+# lockstep nodes, the fast path, the real-time configuration), and why:
+SIM_LINK_SETTINGS = {
+    # the simulated Go2 starts standing, held at the start pose (a real one starts lying): a 1 s
+    # gain ramp from zero lets it sag onto the platform before the stand-up holds it
+    "go2.gain_ramp_time": 0.05,
+    # the driver's swing gains reach swing_joint_kp_max 250 N m/rad (docs/hardware.md, step 8);
+    # the robot default of 100 clips them during swing
+    "go2.kp_max": 250.0,
+}
+
+
+def sim_link_parameters(extra: dict = None):
+    """The safety core's BridgeParameters of a trial's link to df_sim's Go2: config/df_driver.yaml's
+    go2 block with SIM_LINK_SETTINGS (and `extra` {"go2.name": value}) over it."""
+    from df_driver.go2_bridge_core import BridgeParameters
+
+    settings = {k.split(".", 1)[1]: v for k, v in {**SIM_LINK_SETTINGS, **(extra or {})}.items()}
+    return build_dataclass(BridgeParameters, node_parameters("df_driver").get("go2") or {}, **settings)
+
+
 def mpc_overrides(cfg: TrialConfig) -> dict:
     """In a trial the wall clock must not change the outcome (synchronous sim, or the fast path on
     a loaded machine): the MPC's wall-time budget is lifted and its iteration limit bounds a solve."""

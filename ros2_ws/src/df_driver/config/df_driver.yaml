@@ -48,11 +48,14 @@ driver_node:
     odom_max_age: 0.05              # [s] hardware: older /mocap/odom (motion capture) counts as missing
     synchronous: false              # true in synchronous simulation: apply (and wait for) the plan and forces
                                     # of the latest MPC tick at least latency_ticks before the state
+                                    # (with link go2: lockstep over the Go2 link, on the LowStates' clock)
     control_dt: 0.002               # [s] state tick (df_common.loop_timing), as df_planner's and df_mpc's
     mpc_every: 4                    # MPC tick every 4th state tick: 125 Hz of sim time
     latency_ticks: 1                # plan and forces are applied 1 tick after the state they came from
     sync_wait_timeout: 0.5          # [s] wall time: a wait for them longer than this is reported (it goes on: lockstep)
     diagnostics_period: 1.0         # [s] wall time between periodic /diagnostics
+    start_subscribers: 0            # link go2 in lockstep: answer the first state once /joint_states, /foot_contacts
+                                    # and /leg_command have this many subscribers (a trial's recorder: 1)
     # --- the state the stack uses (df_driver.state_source.StateSourceParameters, docs/driver.md "State sources")
     state_source: mocap             # mocap: base pose and twist from motion capture (/mocap/odom), orientation from the IMU;
                                     # estimator: IMU + leg kinematics (state_estimator below; motion capture only places the start);

@@ -53,7 +53,7 @@ from df_driver.go2_bridge_core import ACTIVE, DAMPING, E_STOP, WAITING_FOR_STATE
 from df_driver.input_selection import InputSelector
 from df_driver.leg_controller import LegController
 from df_driver.parameters import DriverNodeParameters, DriverParameters
-from df_driver.robot_link import Go2Link
+from df_driver.robot_link import Go2Link, Lockstep
 from df_driver.sensor_readings import measured_from_msgs, mocap_from_odom
 from df_driver.state_source import StateSource, StateSourceParameters
 from df_driver.state_sync import StateSync
@@ -232,18 +232,24 @@ class DriverNode(Node):
         from df_go2.dds import ChannelError, LowLevelChannel
 
         p = self.go2_params
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
         self.pub_contacts = self.create_publisher(FootContacts, "foot_contacts", 10)
         self.pub_imu = self.create_publisher(Imu, "imu/data", 10)
-        self.loop.subscribe(Odometry, "mocap/odom", self._on_mocap, best_effort)
+        lockstep = self.config.synchronous
+        # lockstep: every motion-capture sample counts (each state waits for the one of its stamp)
+        self.loop.subscribe(Odometry, "mocap/odom", self._on_mocap, reliable if lockstep else best_effort)
         self.loop.subscribe(Bool, "e_stop", self._on_e_stop_topic, 10)
         self.create_service(Trigger, "driver/e_stop", self._on_e_stop_service)
         self.link_diagnostics = DiagnosticsReporter(self, "df_driver: go2 link")
         self.loop.every(0.02, self._watch_link)
-        self._bag_gap = 0.9 / p.state_rate_hz    # 10 % slack: a state a little early counts for its period
+        # lockstep: every state reaches the bag (a trial is scored from them, as the fast path counts);
+        # real time: go2.state_rate_hz, with 10 % slack (a state a little early counts for its period),
+        # at most 1 s of them kept should the ROS thread stall
+        self._bag_gap = 0.0 if lockstep else 0.9 / p.state_rate_hz
         self._last_bag_t = -float("inf")
-        self._bag_ticks = deque(maxlen=int(p.state_rate_hz))   # at most 1 s of them, should the ROS thread stall
+        self._bag_ticks = deque() if lockstep else deque(maxlen=int(p.state_rate_hz))
         self.loop.every(BAG_PUBLISH_PERIOD_S, self._publish_bag_topics)
         self._last_link_state = None
         try:
@@ -252,8 +258,12 @@ class DriverNode(Node):
             raise ValueError(f"cannot open the Go2 DDS channel: {e}") from e
         bridge = Go2Bridge(p, JointLimits.from_urdf(model))
         clock = self.get_clock()
+        step = None
+        if lockstep:
+            step = Lockstep(gate=self.state_gate, on_mpc_state=self._send_mpc_state, start_ready=self._bag_listening)
         self.link = Go2Link(channel, bridge, self.controller, self.inputs, self.state_source,
-                            stamp=lambda: clock.now().nanoseconds * 1e-9, on_tick=self._on_link_tick)
+                            stamp=None if lockstep else (lambda: clock.now().nanoseconds * 1e-9),
+                            on_tick=self._on_link_tick, lockstep=step)
         sys.setswitchinterval(LINK_SWITCH_INTERVAL_S)
         prio = self.config.realtime_priority
         if prio:
@@ -268,15 +278,31 @@ class DriverNode(Node):
         self.get_logger().info(
             f"Go2 link: rt/lowstate -> leg controller -> rt/lowcmd in thread go2_link, on interface {d.interface}, "
             f"domain {d.domain_id}, peers {list(d.peers)}, multicast {d.allow_multicast}; nothing is sent before "
-            "LowState arrives and the controller stands up")
+            "LowState arrives and the controller stands up"
+            + ("; lockstep: on the LowStates' clock, each state answered with the plan and forces the loop-timing "
+               "rule names" if lockstep else ""))
+
+    def _send_mpc_state(self, state):
+        """Lockstep, in the link thread, before the state is answered: /robot_state for the planner
+        and the MPC (they work while the sim steps), and /odom with it (the state the stack used, at
+        their rate)."""
+        self.pub_robot_state.publish(conv.robot_state_to_msg(state))
+        self.pub_odom.publish(conv.odom_msg(state))
+
+    def _bag_listening(self) -> bool:
+        """Lockstep: the first state is answered once the bag topics have start_subscribers (the
+        recorder): the trial is in the bag from its first tick."""
+        n = self.config.start_subscribers
+        return all(pub.get_subscription_count() >= n for pub in (self.pub_joints, self.pub_contacts, self.pub_command))
 
     def _on_link_tick(self, tick):
         """In the link thread, after the tick's LowCmd went out: /robot_state at once when due (the
-        planner and the MPC wait for it); the bag topics are left to the ROS thread."""
+        planner and the MPC wait for it; in lockstep it went out before the answer); the bag topics
+        are left to the ROS thread."""
         state = tick.state
         if state is None:
             return
-        if self.state_gate.due(state.t):
+        if self.link.lockstep is None and self.state_gate.due(state.t):
             self.pub_robot_state.publish(conv.robot_state_to_msg(state))
         if state.t - self._last_bag_t >= self._bag_gap or state.t < self._last_bag_t:
             self._last_bag_t = state.t
@@ -288,10 +314,12 @@ class DriverNode(Node):
         """In the ROS thread: the ticks the link handed over, as /joint_states, /foot_contacts,
         /leg_command and (while subscribed) /imu/data, each with the state's stamp."""
         imu = self.pub_imu.get_subscription_count() > 0
+        odom = self.link.lockstep is None          # lockstep: /odom went out with /robot_state
         while self._bag_ticks:
             tick = self._bag_ticks.popleft()
             state, m = tick.state, tick.measured
-            self.pub_odom.publish(conv.odom_msg(state))
+            if odom:
+                self.pub_odom.publish(conv.odom_msg(state))
             self.pub_joints.publish(conv.joint_state_msg(state, effort=m.joint_torques))
             self.pub_contacts.publish(conv.foot_contacts_msg(state))
             if tick.command is not None:

@@ -214,11 +214,15 @@ class Go2Bridge:
 
     # --- inputs -----------------------------------------------------------------------------
 
-    def on_low_state(self, t: float, sample) -> MeasuredState:
-        """Decode a LowState sample; returns the measured state, or None if it was rejected."""
-        state, why = self._reader.read(t, sample)
+    def on_low_state(self, t, sample) -> MeasuredState:
+        """Decode a LowState sample received at time t; returns the measured state, or None if it was
+        rejected. t None: the LowState's own tick is the clock (lockstep simulation, where the robot's
+        clock is the simulation's and nothing happens between its states: docs/interfaces.md)."""
+        state, why = self._reader.read(math.nan if t is None else t, sample)
         if state is None:
             return self._reject_state(why)
+        if t is None:
+            state.t = state.tick * 1e-3
         self.measured = state
         self.status.low_states += 1
         if self.status.state == WAITING_FOR_STATE:

@@ -106,20 +106,24 @@ class DriverNodeParameters:
     contacts_timeout: float = 0.05     # [s] wait for /foot_contacts of the stamp while they arrive this fresh
     odom_max_age: float = 0.05         # [s] match_stamps false: older /odom counts as missing
     synchronous: bool = False          # apply the plan and forces the loop-timing rule names, waiting for
-    #                                    them (synchronous simulation); false: the newest ones
+    #                                    them (synchronous simulation; with link go2: lockstep over the Go2
+    #                                    link, on the LowStates' clock); false: the newest ones
     control_dt: float = 0.002          # [s] state tick (df_common.loop_timing.LoopTiming)
     mpc_every: int = 4                 # MPC ticks every N state ticks
     latency_ticks: int = 1             # plan and forces are applied this many ticks after their state
     sync_wait_timeout: float = 0.5     # [s] wall: a longer wait for the named plan and forces is reported (it goes on)
     diagnostics_period: float = 1.0    # [s] wall time between periodic /diagnostics
+    start_subscribers: int = 0         # link go2 in lockstep: the first state is answered once /joint_states,
+    #                                    /foot_contacts and /leg_command have this many subscribers (the recorder)
 
     def __post_init__(self):
         if self.link not in LINKS:
             raise ValueError(f"link must be one of {LINKS}, got {self.link!r}")
         check_integer("realtime_priority", self.realtime_priority, 0, 99)
-        if self.link == "go2" and self.synchronous:
-            raise ValueError("synchronous must be false with link go2: the Go2 link answers each LowState "
-                             "with the newest plan and forces (lockstep runs over link ros)")
+        if self.link == "go2" and self.synchronous and not self.match_stamps:
+            raise ValueError("synchronous with link go2 is lockstep with a simulated Go2: it needs match_stamps "
+                             "(each state is answered on the LowStates' own clock)")
+        check_integer("start_subscribers", self.start_subscribers, 0, 100)
         for name in ("match_stamps", "synchronous"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")

@@ -17,7 +17,19 @@ gets every answered tick back through `on_tick`, called after the LowCmd went ou
 
 A LowState that does not come is the safety core's business: after `state_timeout` it damps. A
 link whose thread fails (an exception, the DDS write failing) latches the e-stop, tries to send
-50 ms of damping, and reports `failed`; the node then stops with an error."""
+50 ms of damping, and reports `failed`; the node then stops with an error.
+
+Lockstep (`lockstep=Lockstep(...)`: df_sim as the Go2 in synchronous mode, and the one-process fast
+path) runs the same turn on the simulation's clock, so that what it computes never depends on the
+wall clock (docs/interfaces.md, "Lockstep over the Go2 link"):
+- the clock of the safety core and the stamp of the state are the LowState's own tick;
+- the state waits for the motion-capture sample of its own stamp;
+- on an MPC tick the state goes to the planner and the MPC (`on_mpc_state`) before it is answered,
+  and every state waits for the plan and forces the loop-timing rule names (InputSelector in
+  synchronous mode), however long that takes; while it waits, the MPC tick's state goes out again
+  every LOCKSTEP_RESEND_S wall (a message lost before DDS matched cannot stall the trial);
+- a LowState of a tick already answered (the simulated Go2 sends it again when no answer came) gets
+  the same LowCmd again, nothing recomputed."""
 
 import math
 import threading
@@ -25,6 +37,7 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
+from df_common.loop_timing import as_stamped
 from df_common.node_support import set_realtime_priority
 from df_common.types import RobotState
 from df_driver.go2_bridge_core import Go2Bridge, MeasuredState
@@ -33,6 +46,25 @@ from df_go2.dds import ChannelError
 
 ANSWER_DEADLINE_S = 0.002      # a LowState counts as answered when its LowCmd went out this soon after it was sent
 DAMPING_ON_FAILURE_S = 0.05    # damping frames sent when the link fails, as the bridge sends on exit
+LOCKSTEP_RESEND_S = 0.25       # [s] wall: lockstep's MPC-tick state goes out again this often while awaited
+_SAME_STAMP_S = 1e-6           # [s] stamps this close are one instant (nanosecond stamps through float seconds)
+
+
+class LockstepStall(RuntimeError):
+    """Lockstep inputs that cannot come: the link's turn was called from the thread that would
+    deliver them (the one-process fast path), so waiting would never end."""
+
+
+@dataclass
+class Lockstep:
+    """What the link needs to run in lockstep with a simulated Go2 (see the module docstring).
+    on_mpc_state(state): hand an MPC tick's state to the planner and the MPC (the node publishes
+    /robot_state; the fast path plans and solves at once). start_ready(): False while the first
+    state must not yet be answered (the recorder not yet listening): the simulated Go2 holds the
+    robot and sends its first state again."""
+    gate: object                    # df_common.loop_timing.MpcTickGate (exact): which states are MPC ticks
+    on_mpc_state: object
+    start_ready: object = None
 
 
 @dataclass
@@ -44,6 +76,8 @@ class LinkStats:
     resent: int = 0                 # ... of them without a new LowState (the last command again, or damping)
     state_problems: int = 0         # ticks without a usable robot state (answered with damping)
     last_state_problem: str = ""
+    long_waits: int = 0             # lockstep: waits for the state's inputs longer than LOCKSTEP_RESEND_S wall
+    waiting_for: str = ""           # lockstep: what the state being answered waits for ("" when none)
 
     @property
     def answered_share(self) -> float:
@@ -57,6 +91,8 @@ class Tick:
     measured: MeasuredState
     command: object                 # the controller's LegCommand (None without a state)
     answer_s: float                 # LowState sent -> LowCmd written [s] (nan without a source timestamp)
+    plan: object = None             # the plan the command applied
+    mpc_tick: bool = False          # the state went to the planner and the MPC
 
 
 class Go2Link:
@@ -68,8 +104,11 @@ class Go2Link:
     state (the node's ROS clock: wall time, or sim time on /clock)."""
 
     def __init__(self, channel, bridge: Go2Bridge, controller, selector, state_source: StateSource,
-                 stamp, on_tick=None, clock=time.monotonic, tick_times: int = 2000):
+                 stamp=None, on_tick=None, clock=time.monotonic, tick_times: int = 2000, lockstep: Lockstep = None):
+        if lockstep is None and stamp is None:
+            raise ValueError("a real-time link needs the stack's clock (stamp)")
         self.channel = channel
+        self.lockstep = lockstep
         self.bridge = bridge
         self.controller = controller
         self.selector = selector
@@ -83,23 +122,35 @@ class Go2Link:
         self.answer_ms = deque(maxlen=tick_times)   # LowState sent -> LowCmd written
         self.error = ""                  # why the link failed ("" while it runs or stopped cleanly)
         self.priority_refused = ""       # why the loop thread's SCHED_FIFO was refused, if it was
-        self.lock = threading.Lock()     # serialises the ROS thread's inputs with the loop
+        # serialises the ROS thread's inputs with the loop; lockstep waits on it for them (reentrant:
+        # the fast path's on_mpc_state hands plan and forces in from inside the turn)
+        self.lock = threading.Condition(threading.RLock())
         self._running = False
         self._thread = None
         self._last_write = -math.inf
+        self._answered_tick = None       # lockstep: the tick last answered, and its LowCmd
+        self._answer = None
+        self._mpc_state = None           # lockstep: the last MPC tick's state (sent again while awaited)
 
     # --- inputs from the ROS thread -------------------------------------------------------------
 
     def add_plan(self, plan):
         with self.lock:
             self.selector.add_plan(plan)
+            self.lock.notify_all()
 
     def add_forces(self, forces):
         with self.lock:
             self.selector.add_forces(forces)
+            self.lock.notify_all()
 
     def set_mocap(self, sample: MocapSample):
-        self.state_source.set_mocap(sample)
+        if self.lockstep is None:
+            self.state_source.set_mocap(sample)      # replaced whole: the loop never sees half of one
+            return
+        with self.lock:
+            self.state_source.set_mocap(sample)
+            self.lock.notify_all()
 
     def request_mode(self, mode):
         with self.lock:
@@ -155,8 +206,9 @@ class Go2Link:
         got = self.channel.wait(self.period if timeout is None else timeout)
         samples = self.channel.take_timed() if got else []
         t_taken = time.perf_counter()
+        lockstep = self.lockstep is not None
         with self.lock:
-            now = self.clock()
+            now = None if lockstep else self.clock()
             measured, sent_ns = None, 0
             for data, source_ns in samples:
                 checked = self.bridge.on_low_state(now, data)
@@ -164,7 +216,19 @@ class Go2Link:
                     if measured is not None:
                         self.stats.superseded += 1
                     measured, sent_ns = checked, source_ns
-            if measured is None:
+            if lockstep:
+                if measured is None:
+                    return None          # the robot's clock stands still with its states: nothing is due
+                now = measured.t
+                if measured.tick == self._answered_tick:
+                    low_cmd, tick = self._answer, None   # asked again: the same answer
+                    self.stats.resent += low_cmd is not None
+                elif self._answered_tick is None and self.lockstep.start_ready is not None \
+                        and not self.lockstep.start_ready():
+                    return None          # the simulated Go2 holds the robot and sends this state again
+                else:
+                    low_cmd, tick = self._answer_state(measured, now)
+            elif measured is None:
                 if now - self._last_write < self.period:
                     return None
                 # the robot went quiet: the watchdog decides (damping after state_timeout)
@@ -173,22 +237,7 @@ class Go2Link:
                     self.stats.resent += 1
                 tick = None
             else:
-                self.stats.low_states += 1
-                source = self.state_source
-                state, problem = source.update(self.stamp(), measured)
-                if state is None:
-                    # no command for this state (as for a state never received): the safety core's
-                    # command watchdog damps if it lasts (watchdog_timeout)
-                    self.stats.state_problems += 1
-                    self.stats.last_state_problem = problem
-                    cmd = None
-                else:
-                    plan, forces = self.selector.newest()
-                    cmd = self.controller.step(state, plan, forces, state_fault=source.fault)
-                    source.plan_applied(plan)
-                    self.bridge.on_leg_command(now, cmd)
-                low_cmd = self.bridge.step(now)
-                tick = Tick(state, measured, cmd, math.nan)
+                low_cmd, tick = self._answer_state(measured, now)
         if low_cmd is not None:
             self.channel.write(low_cmd)
             self._last_write = self.clock()
@@ -204,6 +253,75 @@ class Go2Link:
         if self.on_tick is not None:
             self.on_tick(tick)
         return tick
+
+    def _answer_state(self, measured, now):
+        """(LowCmd sample or None, Tick) for a new LowState (called under the lock)."""
+        self.stats.low_states += 1
+        source = self.state_source
+        lockstep = self.lockstep
+        if lockstep is None:
+            stamp = self.stamp()
+        else:
+            stamp = as_stamped(measured.t)
+            self._wait_for(lambda: source.mocap is not None and abs(source.mocap.t - stamp) <= _SAME_STAMP_S,
+                           f"/mocap/odom of the state at {stamp:.3f} s")
+        state, problem = source.update(stamp, measured)
+        plan, mpc_tick = None, False
+        if state is None:
+            # no command for this state (as for a state never received): the safety core's
+            # command watchdog damps if it lasts (watchdog_timeout)
+            self.stats.state_problems += 1
+            self.stats.last_state_problem = problem
+            cmd = None
+        else:
+            if lockstep is None:
+                plan, forces = self.selector.newest()
+            else:
+                mpc_tick = lockstep.gate.due(stamp)
+                if mpc_tick:
+                    self._mpc_state = state
+                    lockstep.on_mpc_state(state)
+                plan, forces = self._lockstep_inputs(stamp)
+            cmd = self.controller.step(state, plan, forces, state_fault=source.fault)
+            source.plan_applied(plan)
+            self.bridge.on_leg_command(now, cmd)
+        low_cmd = self.bridge.step(now)
+        if lockstep is not None:
+            self._answered_tick, self._answer = measured.tick, low_cmd
+        return low_cmd, Tick(state, measured, cmd, math.nan, plan, mpc_tick)
+
+    def _lockstep_inputs(self, stamp):
+        """The plan and forces the loop-timing rule names for the state at `stamp`, waited for."""
+        since = time.monotonic()
+        selected = {}
+
+        def ready():
+            ok, plan, forces, _ = self.selector.select(stamp, time.monotonic() - since)
+            selected["inputs"] = (plan, forces)
+            return ok
+
+        self._wait_for(ready, f"/plan and /mpc/forces for the state at {stamp:.3f} s", resend=True)
+        return selected["inputs"]
+
+    def _wait_for(self, ready, what: str, resend: bool = False):
+        """Wait (under the lock, which the wait releases) until ready(); every LOCKSTEP_RESEND_S wall
+        the wait is counted once and, with resend, the MPC tick's state goes out again."""
+        if ready():
+            return
+        if self._thread is None or threading.current_thread() is not self._thread:
+            raise LockstepStall(f"lockstep: no {what}, and nothing else can deliver it")
+        self.stats.waiting_for = what
+        counted = False
+        while not ready():
+            if not self._running:
+                raise LockstepStall(f"lockstep: the link stopped while waiting for {what}")
+            if not self.lock.wait(LOCKSTEP_RESEND_S) and not ready():
+                if not counted:
+                    counted = True
+                    self.stats.long_waits += 1
+                if resend and self._mpc_state is not None:
+                    self.lockstep.on_mpc_state(self._mpc_state)
+        self.stats.waiting_for = ""
 
     def _damp_out(self, reason):
         """Latch the e-stop and send DAMPING_ON_FAILURE_S worth of damping frames, if anything was ever sent."""

@@ -5,7 +5,7 @@ sim_node:
     # --- node
     map: "maps/beam_0.15.yaml"      # terrain file (relative paths: from the working directory)
     interface: "ros"                # "ros" (/leg_command, state topics) | "unitree_dds" (the Go2's rt/lowcmd,
-                                    # rt/lowstate; the driver's link (link go2) answers; real time only)
+                                    # rt/lowstate; the driver's link (link go2) answers; real time or synchronous)
     dds:                            # unitree_dds: as the driver's go2.dds.* (loopback defaults)
       interface: "lo"               # network interface
       domain_id: 1                  # CycloneDDS domain of rt/lowcmd, rt/lowstate
@@ -19,10 +19,12 @@ sim_node:
     realtime_factor: 1.0            # real time: sim seconds per wall second (< 1 on a machine too slow for
                                     # robot and stack at full speed; with unitree_dds needs publish_clock)
     realtime_priority: 0            # real time: SCHED_FIFO priority of the process (1-99), the robot's own computer; 0: default
-    synchronous: false              # step only on the leg command answering the last state
+    synchronous: false              # step only on the leg command answering the last state (unitree_dds: the
+                                    # LowCmd echoing its tick: lockstep over the Go2 link, as trials run)
     sync_timeout: 1.0               # [s] wall: a longer wait for that command is reported (lockstep waits on)
     start_subscribers: 0            # synchronous: hold the start until each state topic has this many subscribers;
-                                    # unitree_dds: no LowState until /mocap/odom and /sim/status have them
+                                    # unitree_dds: no LowState (real time) or no step (synchronous) until
+                                    # /mocap/odom and /sim/status have them
     status_rate: 50.0               # /sim/status rate in sim time [Hz]
     diagnostics_period: 1.0         # /diagnostics period in wall time [s]
     viewer: false                   # MuJoCo passive viewer (needs a display)

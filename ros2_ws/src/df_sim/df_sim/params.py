@@ -200,11 +200,13 @@ class SimNodeParameters:
     realtime_priority: int = 0              # real time: SCHED_FIFO priority of the process (1-99), so that the
                                             # simulated robot keeps its clock beside the stack as a robot's own
                                             # computer does; 0: the default scheduler
-    synchronous: bool = False               # step only on the leg command answering the last state
+    synchronous: bool = False               # step only on the leg command answering the last state (unitree_dds:
+                                            # the LowCmd echoing its tick; lockstep over the Go2 link)
     sync_timeout: float = 1.0               # [s] wall: a longer wait for that command is reported (lockstep waits on)
     start_subscribers: int = 0              # synchronous: hold the start until /joint_states, /mocap/odom and
                                             # /foot_contacts each have this many matched subscribers;
-                                            # unitree_dds: no LowState until /mocap/odom and /sim/status have them
+                                            # unitree_dds: no LowState (real time) or no step (synchronous) until
+                                            # /mocap/odom and /sim/status have them
     status_rate: float = 50.0               # /sim/status rate in sim time [Hz]
     diagnostics_period: float = 1.0         # /diagnostics period in wall time [s]
     viewer: bool = False                    # MuJoCo passive viewer (needs a display)
@@ -218,9 +220,6 @@ class SimNodeParameters:
             raise ValueError("map must be the path of a maps/*.yaml terrain file")
         if self.interface not in INTERFACES:
             raise ValueError(f"interface must be one of {INTERFACES}, got {self.interface!r}")
-        if self.interface == "unitree_dds" and self.synchronous:
-            raise ValueError("synchronous must be false with interface unitree_dds: the bridge's watchdog "
-                             "runs on the wall clock, so the simulated Go2 runs in real time")
         if not isinstance(self.dds, DdsParameters):
             raise ValueError(f"dds must be DdsParameters, got {type(self.dds).__name__}")
         check_number("odom_rate", self.odom_rate, 1.0, 1000.0)

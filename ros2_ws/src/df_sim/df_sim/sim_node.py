@@ -17,7 +17,11 @@ Two modes (parameter `synchronous`):
 
 With `interface: unitree_dds` the node is a Go2 on the Unitree low-level DDS interface instead
 (df_sim.unitree_dds; the driver with link go2 answers it, as it answers the robot): LowCmd from
-rt/lowcmd in, LowState on rt/lowstate out every tick, in real time only. On ROS it then publishes
+rt/lowcmd in, LowState on rt/lowstate out every tick. Synchronous (lockstep over the Go2 link: the
+trials' path): after each LowState, wait for the LowCmd that echoes its tick, then step; the
+LowState goes out again every GO2_RESEND_S wall while its answer is awaited (the link's samples
+are best effort), /mocap/odom and /ground_truth/odom go out every tick stamped with sim time, and
+/clock at clock_rate. In real time it publishes
 only what the robot's surroundings would: /mocap/odom (the motion-capture stand-in: ground-truth pose
 and twist, stamped with this machine's ROS clock as motion capture is), /ground_truth/odom (the same
 sample) and the referee's /sim/status and /diagnostics; no /joint_states, /imu/data, /foot_contacts (the driver's), no
@@ -56,6 +60,9 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 # Services and parameter requests are served every this many wall seconds (an executor
 # spin_once costs 0.3-0.9 ms with rclpy; /leg_command has a wait set of its own).
 SERVICE_PERIOD = 0.02
+# [s] wall: lockstep over the Go2 link sends a LowState again after this long without its LowCmd
+# (a sample lost on the best-effort link; the link answers a tick it answered with the same LowCmd)
+GO2_RESEND_S = 0.1
 
 
 def _stamp_key(stamp):
@@ -115,7 +122,7 @@ class SimNode(Node):
         self.pub_clock = None
         if self.config.interface == "unitree_dds":
             self.go2 = _open_go2_dds(self.config.dds)
-            if self.config.publish_clock:
+            if self.config.publish_clock or self.config.synchronous:
                 self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         else:
             self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
@@ -201,6 +208,11 @@ class SimNode(Node):
             # its own clock); /mocap/odom, as motion capture, carries this machine's clock at
             # measurement (sim time when /clock is published).
             self.go2.publish_state(imu_as_state(state, imu), imu.linear_acceleration, self.sim.measured_torques())
+            if self.config.synchronous:
+                # lockstep: motion capture of the state's own stamp (the link waits for it), every tick
+                self.pub_odom.publish(conv.odom_msg(state))
+                self.pub_truth.publish(conv.odom_msg(self.sim.true_state()))
+                return
             if self._ticks % self._odom_every == 0:
                 measured = self.sim.time if self.pub_clock is not None else \
                     conv.time_from_msg(self.get_clock().now().to_msg())
@@ -404,20 +416,47 @@ class SimNode(Node):
 
     def _consumers_listening(self) -> bool:
         n = self.config.start_subscribers
-        return all(p.get_subscription_count() >= n for p in (self.pub_joints, self.pub_odom, self.pub_feet))
+        pubs = (self.pub_odom, self.pub_status) if self.go2 is not None else (self.pub_joints, self.pub_odom,
+                                                                             self.pub_feet)
+        return all(p.get_subscription_count() >= n for p in pubs)
+
+    def _wait_timeout(self) -> float:
+        if not self._stalled:
+            return self.config.sync_timeout
+        return 0.05 if self.sim.holding else self.dt   # held at the start: offer the start state every 50 ms
+
+    def _wait_for_go2_answer(self):
+        """Lockstep over the Go2 link: the LegCommand of the LowCmd echoing the last LowState's tick,
+        or None after the timeout; the LowState goes out again every GO2_RESEND_S meanwhile."""
+        deadline = time.monotonic() + self._wait_timeout()
+        resend = time.monotonic() + GO2_RESEND_S
+        while rclpy.ok():
+            if self._reset_happened:
+                self._reset_happened = False
+                deadline = time.monotonic() + self.config.sync_timeout
+            remaining = deadline - time.monotonic()
+            command = self.go2.poll_answer(self.sim.time, timeout=min(max(remaining, 0.0), SERVICE_PERIOD))
+            if command is not None:
+                return command
+            now = time.monotonic()
+            if now >= resend and not self.sim.holding:
+                self.go2.republish()
+                resend = now + GO2_RESEND_S
+            if now >= deadline:
+                return None
+            self._serve_others()
+        return None
 
     def _wait_for_answer(self):
         """The command answering the last published state, or None after the timeout (one control
         tick of wall time while stalled)."""
+        if self.go2 is not None:
+            return self._wait_for_go2_answer()
         if self._last_answer is not None and self._last_answer[0] == self.matcher.latest:
             # The state went out again with the same stamp (latency_ticks after a reset): the
             # answer already given still answers it.
             return self._last_answer[1]
-        if not self._stalled:
-            wait = self.config.sync_timeout
-        else:  # held at the start: offer the start state every 50 ms; stalled: one tick
-            wait = 0.05 if self.sim.holding else self.dt
-        deadline = time.monotonic() + wait
+        deadline = time.monotonic() + self._wait_timeout()
         while rclpy.ok():
             if self._reset_happened:
                 self._reset_happened = False

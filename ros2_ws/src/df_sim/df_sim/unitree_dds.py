@@ -12,6 +12,10 @@ Use from the sim node:
     each control tick:  cmd = go2.poll(t)      # newest accepted LegCommand or None
                         go2.publish_state(state, accel_body, joint_torques)
     at exit:            go2.close()
+Lockstep (synchronous): publish_state, then `poll_answer` until the LowCmd echoing that state's tick
+comes (df_go2.frames), then step; `republish` sends the same LowState again. The one-process fast
+path passes the robot end of df_go2.memory_channel instead of DDS parameters: the same frames,
+checks and echoes, no DDS.
 The protocol carries no driver mode, so LegCommand.mode is inferred: MODE_PASSIVE (no gains, no
 torque), MODE_DAMPING (kp 0, kd > 0, no torque) or MODE_WALK (anything else).
 """
@@ -51,7 +55,11 @@ class SimulatedGo2Dds:
     """The robot end of rt/lowcmd and rt/lowstate. `poll`/`publish_state` are meant to be called
     from one thread (the sim loop); `start_state_loop` runs publish_state at a fixed rate instead."""
 
-    def __init__(self, dds: DdsParameters, on_leg_command=None):
+    def __init__(self, dds: DdsParameters = None, on_leg_command=None, channel=None):
+        """dds: the Unitree DDS domain to open the robot's end on; or channel: an open robot end
+        (df_go2.memory_channel) instead."""
+        if (dds is None) == (channel is None):
+            raise ValueError("give the DDS parameters or an open channel, not both")
         self.counts = LowCmdCounts()
         self._on_leg_command = on_leg_command
         self._cmd_codec = low_cmd_codec()
@@ -63,7 +71,9 @@ class SimulatedGo2Dds:
         self._loop = None
         self._stop = threading.Event()
         self.echo = 0                      # LowCmd.reserve of the newest accepted command, sent back
-        self.channel = LowLevelChannel(dds, role="robot")
+        self._answer = None                # lockstep: the accepted LegCommand echoing the last tick
+        self._last_sample = None           # the LowState last published
+        self.channel = LowLevelChannel(dds, role="robot") if channel is None else channel
 
     # --- commands ---------------------------------------------------------------------------
 
@@ -103,9 +113,17 @@ class SimulatedGo2Dds:
                 self.echo = int(msg["reserve"])
                 if self.echo == self._last_tick:
                     self._answered = True
+                    self._answer = newest
             if self._on_leg_command is not None:
                 self._on_leg_command(newest)
         return newest
+
+    def poll_answer(self, t: float, timeout: float = 0.0):
+        """Lockstep: the LegCommand of the accepted LowCmd that echoes the last published LowState's
+        tick (waiting up to `timeout` s for LowCmds), or None while none has come."""
+        if self._answer is None:
+            self.poll(t, timeout)
+        return self._answer
 
     # --- state ------------------------------------------------------------------------------
 
@@ -122,12 +140,21 @@ class SimulatedGo2Dds:
             if self._last_tick is not None:
                 self.counts.states_published += 1
                 self.counts.states_answered += self._answered
-            self._last_tick, self._answered = tick, False
+            if tick != self._last_tick:
+                self._answer = None
+            self._last_tick, self._answered = tick, self._answer is not None
         sample = self._writer.encode(state.joint_positions, state.joint_velocities,
                                      0.0 if joint_torques is None else joint_torques, q,
                                      R.T @ np.asarray(state.angular_velocity, dtype=float), linear_acceleration_body,
                                      matrix_to_rpy(R), fz, tick, echo)
+        self._last_sample = sample
         self.channel.write(sample)
+
+    def republish(self):
+        """Send the last LowState again (lockstep: its answer did not come; the link answers a tick
+        it answered before with the same LowCmd)."""
+        if self._last_sample is not None:
+            self.channel.write(self._last_sample)
 
     def start_state_loop(self, source, rate_hz: float = 500.0):
         """Publish `source()` -> (RobotState, accel_body, joint_torques) at rate_hz in a thread."""

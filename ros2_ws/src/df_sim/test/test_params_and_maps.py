@@ -34,10 +34,9 @@ def test_the_simulated_go2_takes_the_one_dds_parameters_type_of_the_link():
         SimNodeParameters(interface="unitree_dds", dds=DdsParameters(peers=("robot.local",)))
 
 
-def test_unitree_dds_interface_refuses_synchronous_mode_and_unknown_interfaces():
+def test_unitree_dds_interface_runs_in_lockstep_and_unknown_interfaces_are_refused():
     assert SimNodeParameters(interface="unitree_dds").dds.domain_id == 1
-    with pytest.raises(ValueError, match="synchronous must be false with interface unitree_dds"):
-        SimNodeParameters(interface="unitree_dds", synchronous=True)
+    assert SimNodeParameters(interface="unitree_dds", synchronous=True).synchronous   # lockstep over the Go2 link
     with pytest.raises(ValueError, match="interface must be one of"):
         SimNodeParameters(interface="dds")
 

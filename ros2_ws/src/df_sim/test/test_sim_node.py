@@ -243,13 +243,69 @@ def test_unitree_dds_sim_speaks_lowstate_and_lowcmd_and_publishes_only_odom_and_
 
 
 @pytest.mark.dds
-@pytest.mark.timeout(60)
-def test_unitree_dds_refuses_synchronous_mode(domain, tmp_path):
-    argv = _sim_argv("interface:=unitree_dds", "synchronous:=true")
-    with ManagedProcess(argv, env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
-        deadline = time.monotonic() + 30
-        while sim.alive() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        out = sim.output()
-        assert sim.stop() == 1, out
-    assert "synchronous must be false with interface unitree_dds" in out
+@pytest.mark.timeout(90)
+def test_unitree_dds_in_lockstep_steps_only_on_the_lowcmd_echoing_its_tick(tester, domain, tmp_path):
+    """interface unitree_dds, synchronous (lockstep over the Go2 link): the held robot's start
+    LowState comes again until answered; a LowCmd echoing another tick does not step the sim, the
+    one echoing the LowState's tick steps it by exactly one control tick; /mocap/odom carries each
+    state's own stamp (sim time); an unanswered LowState goes out again (the link's samples are
+    best effort) and the sim never steps past it."""
+    pytest.importorskip("cyclonedds", reason="cyclonedds not installed (scripts/setup_cyclonedds.sh)")
+    import numpy as np
+    from nav_msgs.msg import Odometry
+
+    from df_go2 import motor_order
+    from df_go2.codec import low_state_codec
+    from df_go2.dds import DdsParameters, LowLevelChannel
+    from df_go2.frames import LowCmdWriter
+
+    dds_domain = domain - 50
+    odom = []
+    tester.node.create_subscription(Odometry, "/mocap/odom", odom.append, 100)
+    dds = DdsParameters(interface="lo", domain_id=dds_domain, peers=("127.0.0.1",))
+    state_codec, writer = low_state_codec(), LowCmdWriter()
+    argv = _sim_argv("interface:=unitree_dds", "synchronous:=true", f"dds.domain_id:={dds_domain}")
+
+    def next_states(timeout):
+        end, got = time.monotonic() + timeout, []
+        while not got and time.monotonic() < end:
+            got = [state_codec.decode(s) for s in ctl.take()]
+            tester.spin(0.005)
+        return got
+
+    with LowLevelChannel(dds, "controller") as ctl, \
+            ManagedProcess(argv, env=loopback_env(domain), log_dir=tmp_path, name="sim_node") as sim:
+        # held until answered: its motion capture and status keep coming meanwhile
+        assert tester.spin_until(lambda: ctl.matched() and odom and tester.status, 30), sim.output()
+        first = next_states(10.0)
+        assert first and all(int(m["tick"]) == 0 for m in first), sim.output()
+        again = next_states(2.0)                      # held: the start state again, clock at 0
+        assert again and all(int(m["tick"]) == 0 for m in again)
+        joints = motor_order.slots_to_joints(np.asarray(first[-1]["motor_state.q"], dtype=float))
+
+        def answer(echo):
+            ctl.write(writer.encode(joints, np.zeros(12), np.full(12, 40.0), np.full(12, 1.0), np.zeros(12),
+                                    echo=echo))
+
+        answer(echo=7)                                # not this state's tick: no step
+        assert all(int(m["tick"]) == 0 for m in next_states(1.0))
+        tick, seen = 0, []
+        for _ in range(5):                            # each answer steps exactly one control tick (2 ms)
+            answer(echo=tick)
+            end = time.monotonic() + 5.0
+            while time.monotonic() < end and (not seen or seen[-1] == tick):
+                seen += [int(m["tick"]) for m in next_states(0.5)]   # (re-sends of `tick` may come first)
+            assert seen and seen[-1] == tick + 2, (tick, seen, sim.output())
+            assert set(seen) <= {tick, tick + 2}, seen
+            tick, seen = tick + 2, []
+        assert tick == 10
+        resent = next_states(1.0)                     # unanswered: the same LowState again, no step
+        assert resent and {int(m["tick"]) for m in resent} == {10}
+        tester.spin(0.5)
+        stamps = {round(_ns(m) / 1e6) for m in odom}
+        assert {0, 2, 4, 6, 8, 10} <= stamps, sorted(stamps)
+        assert max(stamps) == 10                      # motion capture on sim time, never ahead of the state
+        assert tester.status and tester.status[-1].synchronous
+        rc = sim.stop()
+    assert rc == 0
+    assert "Traceback" not in sim.log_path.read_text()
