@@ -40,15 +40,13 @@ driver_node:
     use_foot_contacts: true         # false: stance and swing from the schedule alone
     velocity_damping: 0.005         # [m] damping of the 3x3 velocity solves near singularities
     # --- node wiring
-    link: ros                       # ros: states and /leg_command as ROS topics (df_sim's ROS interface, lockstep);
-                                    # go2: this process owns the Go2 link, rt/lowstate -> controller -> rt/lowcmd (go2.*)
+    link: go2                       # the driver owns the Go2 link: rt/lowstate -> controller -> rt/lowcmd (go2.*),
+                                    # with the robot and with df_sim as a Go2 (the only link)
     realtime_priority: 0            # SCHED_FIFO priority of the link thread, the rest of the process 5 below (1-99); 0: default
-    match_stamps: true              # simulation: answer each stamp of /joint_states + /imu/data + /mocap/odom (+ /foot_contacts)
-    contacts_timeout: 0.05          # [s] wait for /foot_contacts of the stamp while they arrive this fresh
-    odom_max_age: 0.05              # [s] hardware: older /mocap/odom (motion capture) counts as missing
-    synchronous: false              # true in synchronous simulation: apply (and wait for) the plan and forces
-                                    # of the latest MPC tick at least latency_ticks before the state
-                                    # (with link go2: lockstep over the Go2 link, on the LowStates' clock)
+    odom_max_age: 0.05              # [s] older /mocap/odom (motion capture) counts as missing
+    synchronous: false              # true: lockstep with df_sim's Go2 (trials): on the LowStates' clock, each state
+                                    # answered with the plan and forces of the latest MPC tick at least latency_ticks
+                                    # before it, waiting for them; false (the robot): the newest ones
     control_dt: 0.002               # [s] state tick (df_common.loop_timing), as df_planner's and df_mpc's
     mpc_every: 4                    # MPC tick every 4th state tick: 125 Hz of sim time
     latency_ticks: 1                # plan and forces are applied 1 tick after the state they came from

@@ -1,32 +1,31 @@
-"""driver_node: the rclpy wiring of LegController, and with `link: go2` the owner of the robot link.
+"""driver_node: the rclpy wiring of LegController and the owner of the robot link.
 
-Both compute the robot state with df_driver.state_source (parameter `state_source`: mocap,
-estimator or fused; docs/driver.md "State sources") and publish the state they used on /odom
+It computes the robot state with df_driver.state_source (parameter `state_source`: mocap,
+estimator or fused; docs/driver.md "State sources") and publishes the state it used on /odom
 (nav_msgs/Odometry, odom -> base, twist in the base frame: REP-105).
 
-link go2 (the real Go2, and df_sim with interface unitree_dds): df_driver.robot_link runs the 2 ms
-loop in a thread of its own (rt/lowstate in, LegController, rt/lowcmd out, no rclpy in between)
-behind the safety rules of df_driver.go2_bridge_core (go2.* parameters). This node's ROS thread
-takes /plan, /mpc/forces, /mocap/odom (motion capture), /driver/mode, /e_stop and the services
-/driver/set_mode (df_msgs/SetMode) and /driver/e_stop (std_srvs/Trigger), and publishes, from the
-ticks the loop hands back: /robot_state (df_msgs/RobotState) once per MPC period for the planner
-and the MPC, and for bags and viewers /odom, /joint_states, /foot_contacts, /leg_command (and
-/imu/data while it has a subscriber) at go2.state_rate_hz.
+df_driver.robot_link runs the 2 ms loop in a thread of its own (rt/lowstate in, LegController,
+rt/lowcmd out, no rclpy in between) behind the safety rules of df_driver.go2_bridge_core (go2.*
+parameters), with the real Go2 and with df_sim as a Go2 (interface unitree_dds). This node's ROS
+thread takes /plan, /mpc/forces, /mocap/odom (motion capture), /driver/mode, /e_stop and the
+services /driver/set_mode (df_msgs/SetMode) and /driver/e_stop (std_srvs/Trigger), and publishes,
+from the ticks the loop hands back: /robot_state (df_msgs/RobotState) once per MPC period for the
+planner and the MPC, and for bags and viewers /odom, /joint_states, /foot_contacts, /leg_command
+(and /imu/data while it has a subscriber) at go2.state_rate_hz.
 
-link ros (df_sim's ROS interface, lockstep trials): it answers every robot state (/joint_states +
-/imu/data + /mocap/odom + /foot_contacts of one stamp) with one /leg_command stamped with that
-state's time, using the /plan and /mpc/forces the loop-timing rule names (synchronous) or the
-newest (real time), publishes /robot_state for each MPC tick's state before answering it, and /odom
-with it (the state the stack used, at the rate the planner and the MPC see it).
+synchronous (lockstep with df_sim's Go2, as every trial runs: robot_link.Lockstep): the loop runs
+on the LowStates' own clock, sends /robot_state (and /odom) for each MPC tick's state before it
+answers it, answers each state with the /plan and /mpc/forces the loop-timing rule names, waiting
+for them, and hands every state to the bag topics.
 
-Both report the effective mode and why on /diagnostics, once per change and every
-diagnostics_period, and the state source's status ("df_driver: state source"). Parameters:
-DriverParameters, DriverNodeParameters, StateSourceParameters and (go2.*) BridgeParameters,
-defaults in config/df_driver.yaml (key driver_node).
+It reports the effective mode and why on /diagnostics, once per change and every
+diagnostics_period, the link's state ("df_driver: go2 link") and the state source's status
+("df_driver: state source"). Parameters: DriverParameters, DriverNodeParameters,
+StateSourceParameters and (go2.*) BridgeParameters, defaults in config/df_driver.yaml (key
+driver_node).
 """
 
 import sys
-import time
 from collections import deque
 
 import numpy as np
@@ -44,8 +43,8 @@ from std_srvs.srv import Trigger
 from df_common import msg_conversions as conv
 from df_common.go2_model import load_pinocchio_model
 from df_common.loop_timing import LoopTiming, MpcTickGate
-from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, InputLoop, PolledSubscription, \
-    declare_dataclass_parameters, log_at, log_parameters, run_node, set_realtime_priority
+from df_common.node_support import ERROR, OK, WARN, DiagnosticsReporter, InputLoop, declare_dataclass_parameters, \
+    log_at, log_parameters, run_node, set_realtime_priority
 from df_common.types import MODE_NAMES
 
 from df_driver.go2_bridge_core import ACTIVE, DAMPING, E_STOP, WAITING_FOR_STATE, BridgeParameters, Go2Bridge, \
@@ -54,9 +53,8 @@ from df_driver.input_selection import InputSelector
 from df_driver.leg_controller import LegController
 from df_driver.parameters import DriverNodeParameters, DriverParameters
 from df_driver.robot_link import Go2Link, Lockstep
-from df_driver.sensor_readings import measured_from_msgs, mocap_from_odom
+from df_driver.sensor_readings import mocap_from_odom
 from df_driver.state_source import StateSource, StateSourceParameters
-from df_driver.state_sync import StateSync
 
 LINK_LEVELS = {ACTIVE: OK, WAITING_FOR_STATE: WARN, DAMPING: WARN, E_STOP: ERROR}
 # The link thread must get the interpreter within a fraction of its 2 ms period when a LowState
@@ -64,10 +62,12 @@ LINK_LEVELS = {ACTIVE: OK, WAITING_FOR_STATE: WARN, DAMPING: WARN, E_STOP: ERROR
 LINK_SWITCH_INTERVAL_S = 0.0002
 # FIFO levels the link thread stands above the rest of the driver process, when real time
 LINK_PRIORITY_ABOVE_NODE = 5
-# [s] wall: lockstep's first MPC-tick state goes out again this often until its plan and forces came back
-CHAIN_RETRY_S = 0.25
 # The ROS thread publishes the link's ticks for bags in batches this often: off the 2 ms path.
 BAG_PUBLISH_PERIOD_S = 0.01
+# History of the bag topics' publishers: a second of states at 500 Hz, so that a batch never
+# overwrites a state a reliable reader (the recorder) has not yet acknowledged (lockstep: every
+# state reaches the bag)
+BAG_TOPIC_DEPTH = 500
 
 
 class DriverNode(Node):
@@ -81,28 +81,27 @@ class DriverNode(Node):
         cfg = self.config
         model = load_pinocchio_model()
         self.controller = LegController(core, model)
-        force_scale = self.go2_params.foot_force_scale if cfg.link == "go2" else 1.0
-        self.state_source = StateSource(self.state_params, model, cfg.odom_max_age, force_scale, cfg.control_dt)
+        self.state_source = StateSource(self.state_params, model, cfg.odom_max_age, self.go2_params.foot_force_scale,
+                                        cfg.control_dt)
         self.timing = LoopTiming(control_dt=cfg.control_dt, mpc_every=cfg.mpc_every, latency_ticks=cfg.latency_ticks)
         self.inputs = InputSelector(self.timing, cfg.synchronous, cfg.sync_wait_timeout)
-        self.state_gate = MpcTickGate(self.timing, exact=cfg.match_stamps)
+        # lockstep: exactly the MPC ticks; real time: one state per MPC period of the state clock
+        self.state_gate = MpcTickGate(self.timing, exact=cfg.synchronous)
         self.diagnostics = DiagnosticsReporter(self, "df_driver: leg controller")   # logs once per change
         self.source_diagnostics = DiagnosticsReporter(self, "df_driver: state source")
         self._input_note = ""             # a plan/forces/state message that did not convert, a timeout
         self._tick_ms = deque(maxlen=1000)
         self._commands = 0
         self.link = None
-        self.sync = None
-        self._chain_up = False            # lockstep: the first plan and forces came back
-        self._next_chain_retry = -float("inf")   # ... until then /robot_state again at this monotonic time
         self.exit_code = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_command = self.create_publisher(LegCommandMsg, "leg_command", reliable)
+        bag = QoSProfile(depth=BAG_TOPIC_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_command = self.create_publisher(LegCommandMsg, "leg_command", bag)
         self.pub_robot_state = self.create_publisher(RobotStateMsg, "robot_state", reliable)
         self.pub_odom = self.create_publisher(Odometry, "odom", 10)
-        # Plans, forces, mode requests (and states or motion capture) are taken by the node's own
-        # loop; services, parameters and timers are served every 20 ms by an executor.
+        # Plans, forces, mode requests and motion capture are taken by the node's own loop;
+        # services, parameters and timers are served every 20 ms by an executor.
         self.loop = InputLoop(self)
         self.loop.subscribe(PlanMsg, "plan", self._on_plan, reliable)
         self.loop.subscribe(MpcForces, "mpc/forces", self._on_forces, reliable)
@@ -110,123 +109,9 @@ class DriverNode(Node):
         self.create_service(SetMode, "driver/set_mode", self._on_set_mode)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.diagnostics_period, self._report, clock=steady)
-        if cfg.link == "go2":
-            self._start_go2_link(model)
-        else:
-            self._subscribe_ros_states(reliable)
-            if cfg.synchronous:
-                self.create_timer(min(0.02, cfg.sync_wait_timeout / 4), self._try_answer, clock=steady)
+        self._start_go2_link(model)
 
-    # === link ros: states from df_sim's topics ====================================================
-
-    def _subscribe_ros_states(self, reliable):
-        cfg = self.config
-        required = ("imu",) if self.state_source.source == "estimator" else ("odom", "imu")
-        self.sync = StateSync(cfg.match_stamps, cfg.contacts_timeout, cfg.odom_max_age, required)
-        self._pending = None              # (StateMessages, RobotState or None, wall time it came)
-        # Without match_stamps (real time) only the newest state counts: a driver that falls
-        # behind skips to it instead of working through a queue of old states.
-        state_qos = reliable if cfg.match_stamps else QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-        self.loop.subscribe(JointState, "joint_states", self._on_joint_states, state_qos)
-        if cfg.match_stamps:
-            self._polled = ()
-            self.loop.subscribe(Odometry, "mocap/odom", self._on_odom, state_qos)
-            self.loop.subscribe(Imu, "imu/data", self._on_imu, state_qos)
-            self.loop.subscribe(FootContacts, "foot_contacts", self._on_foot_contacts, state_qos)
-        else:
-            # Each joint state is a state with the newest odometry, IMU and contacts: those are taken
-            # when it comes rather than each costing a callback of their own.
-            self._polled = ((PolledSubscription(self, Odometry, "mocap/odom", state_qos), self.sync.add_odom),
-                            (PolledSubscription(self, Imu, "imu/data", state_qos), self.sync.add_imu),
-                            (PolledSubscription(self, FootContacts, "foot_contacts", state_qos),
-                             self.sync.add_foot_contacts))
-
-    def _on_joint_states(self, msg):
-        for polled, add in self._polled:
-            taken = polled.take_latest()
-            if taken is not None:
-                add(conv.time_from_msg(taken[0].header.stamp), taken[0])
-        self._state(self.sync.add_joint_state(conv.time_from_msg(msg.header.stamp), msg))
-
-    def _on_odom(self, msg):
-        self._state(self.sync.add_odom(conv.time_from_msg(msg.header.stamp), msg))
-
-    def _on_imu(self, msg):
-        self._state(self.sync.add_imu(conv.time_from_msg(msg.header.stamp), msg))
-
-    def _on_foot_contacts(self, msg):
-        self._state(self.sync.add_foot_contacts(conv.time_from_msg(msg.header.stamp), msg))
-
-    def _state(self, messages):
-        if messages is None:
-            return
-        state = None                      # the controller answers a missing state with damping
-        try:
-            measured = measured_from_msgs(messages.stamp, messages.joint_state, messages.imu, messages.foot_contacts)
-            if messages.odom is not None:
-                sample = mocap_from_odom(messages.odom)
-                if sample is None:
-                    self._note("/mocap/odom with a non-finite pose or twist: ignored")
-                else:
-                    self.state_source.set_mocap(sample)
-            state, problem = self.state_source.update(messages.stamp, measured)
-            if state is None:
-                self._note(f"no robot state: {problem}")
-        except (ValueError, TypeError, IndexError, AttributeError) as e:
-            self._note(f"robot state messages malformed ({e}): damping")
-        if state is not None:
-            if self.state_gate.due(state.t):
-                # before the answer: the planner and the MPC work while the sim steps
-                self.pub_robot_state.publish(conv.robot_state_to_msg(state))
-                self._next_chain_retry = time.monotonic() + CHAIN_RETRY_S
-                # /odom for bags and viewers at the planner's and MPC's rate, as with link go2 (each
-                # Odometry sent costs this loop about 0.2 ms here, docs/driver.md)
-                self.pub_odom.publish(conv.odom_msg(state))
-        self._pending = (messages, state, time.monotonic())
-        self._try_answer()
-
-    def _resend_start_state(self, state):
-        """Lockstep's start: StateSync answers each stamp once, so the state df_sim repeats while it
-        holds the robot comes here once; until its plan and forces came back, its /robot_state goes
-        out again every CHAIN_RETRY_S (planner and MPC send theirs again for it), so that one sent
-        before DDS had matched every pair of nodes cannot leave the trial waiting for ever."""
-        now = time.monotonic()
-        if state is not None and self.timing.is_mpc_tick(state.t) and now >= self._next_chain_retry:
-            self._next_chain_retry = now + CHAIN_RETRY_S
-            self.pub_robot_state.publish(conv.robot_state_to_msg(state))
-
-    def _try_answer(self):
-        if self._pending is None:
-            return
-        messages, state, since = self._pending
-        if self.inputs.synchronous and not self._chain_up:
-            if not (self.inputs.plans and self.inputs.forces):
-                self._resend_start_state(state)
-                if time.monotonic() - since > self.config.sync_wait_timeout:
-                    self._note("waiting for the first /plan and /mpc/forces before answering the first state "
-                               "(are planner and MPC running?) (lockstep)")
-                return
-            self._chain_up = True
-        ready, plan, forces, note = self.inputs.select(messages.stamp, time.monotonic() - since)
-        if not ready:
-            if note.endswith("(lockstep)"):
-                self._note(note)          # a long wait is reported once; it goes on
-            return
-        self._pending = None
-        if note:
-            self._note(note)
-        t0 = time.perf_counter()
-        cmd = self.controller.step(state, plan, forces, state_fault=self.state_source.fault)
-        self.state_source.plan_applied(plan)
-        self._tick_ms.append((time.perf_counter() - t0) * 1e3)
-        self._report_state_source_if_news()
-        cmd.t = messages.stamp            # the command answers exactly this state's stamp
-        self.pub_command.publish(conv.leg_command_to_msg(cmd))
-        self._commands += 1
-        if self.diagnostics.is_news(*self._headline()):
-            self._report()
-
-    # === link go2: the driver owns the robot link =================================================
+    # === the robot link ===========================================================================
 
     def _start_go2_link(self, model):
         from df_go2.dds import ChannelError, LowLevelChannel
@@ -234,9 +119,10 @@ class DriverNode(Node):
         p = self.go2_params
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
-        self.pub_contacts = self.create_publisher(FootContacts, "foot_contacts", 10)
-        self.pub_imu = self.create_publisher(Imu, "imu/data", 10)
+        bag = QoSProfile(depth=BAG_TOPIC_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_joints = self.create_publisher(JointState, "joint_states", bag)
+        self.pub_contacts = self.create_publisher(FootContacts, "foot_contacts", bag)
+        self.pub_imu = self.create_publisher(Imu, "imu/data", bag)
         lockstep = self.config.synchronous
         # lockstep: every motion-capture sample counts (each state waits for the one of its stamp)
         self.loop.subscribe(Odometry, "mocap/odom", self._on_mocap, reliable if lockstep else best_effort)
@@ -385,13 +271,14 @@ class DriverNode(Node):
                       low_states_taken=stats.low_states,
                       answered_within_2ms=stats.answered, answered_share=f"{stats.answered_share:.4f}",
                       superseded=stats.superseded, resent=stats.resent, state_problems=stats.state_problems,
+                      lockstep_long_waits=stats.long_waits, lockstep_waiting_for=stats.waiting_for,
                       last_state_problem=stats.last_state_problem,
                       answer_ms_p50=f"{np.percentile(answer, 50):.3f}",
                       answer_ms_p99=f"{np.percentile(answer, 99):.3f}",
                       tick_us_p50=f"{np.percentile(ticks, 50):.0f}", tick_us_p99=f"{np.percentile(ticks, 99):.0f}")
         self.link_diagnostics.report(level, message, values)
 
-    # === both links ===============================================================================
+    # === inputs, modes, diagnostics ===============================================================
 
     def _on_plan(self, msg):
         self._take_input(msg, conv.plan_from_msg, "/plan", "add_plan")
@@ -400,18 +287,14 @@ class DriverNode(Node):
         self._take_input(msg, conv.mpc_solution_from_msg, "/mpc/forces", "add_forces")
 
     def _take_input(self, msg, from_msg, topic, add):
-        """A /plan or /mpc/forces message, converted by from_msg, to the `add` method of the Go2 link,
-        or of the input selection and then answered here; a malformed one is noted and ignored."""
+        """A /plan or /mpc/forces message, converted by from_msg, to the `add` method of the Go2
+        link; a malformed one is noted and ignored."""
         try:
             value = from_msg(msg)
         except (ValueError, TypeError) as e:
             self._note(f"{topic} message malformed ({e}): ignored")
             return
-        if self.link is not None:
-            getattr(self.link, add)(value)
-        else:
-            getattr(self.inputs, add)(value)
-            self._try_answer()
+        getattr(self.link, add)(value)
 
     def _note(self, text):
         if text != self._input_note:
@@ -419,7 +302,7 @@ class DriverNode(Node):
         self._input_note = text
 
     def _request(self, mode):
-        ok, message = self.link.request_mode(mode) if self.link is not None else self.controller.request_mode(mode)
+        ok, message = self.link.request_mode(mode)
         if ok and mode == "stand_up" and self.state_source.fault:
             # a new stand-up after a state-source fault starts the estimator again (robot still, on its feet)
             self.state_source.reset()
@@ -438,8 +321,7 @@ class DriverNode(Node):
         st = self.controller.status
         level = st.level
         if self._commands == 0:
-            waiting = self.sync.waiting_for if self.sync is not None else "the first LowState"
-            message = f"waiting for {waiting or 'the first robot state'}"
+            message = f"waiting for {self.link.stats.waiting_for or 'the first LowState'}"
         else:
             message = f"{st.mode_name}: {st.reason}" if st.reason else st.mode_name
             if st.requested != st.mode and not st.reason:
@@ -462,13 +344,11 @@ class DriverNode(Node):
             "forces_age_s": f"{st.forces_age:.3f}",
             "swing_legs": " ".join(str(leg) for leg in st.swing_legs),
             "commands": self._commands,
-            "states_dropped": self.sync.dropped if self.sync is not None else 0,
             "long_waits": self.inputs.timeouts,
             "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
             "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
         })
-        if self.link is not None:
-            self._report_link()
+        self._report_link()
         self._report_state_source()
 
     def _report_state_source_if_news(self):
@@ -492,7 +372,7 @@ class DriverNode(Node):
         return self.exit_code
 
     def close(self):
-        """link go2: end the loop; if commands were being sent, end with 50 ms of damping."""
+        """End the loop; if commands were being sent, end with 50 ms of damping."""
         if self.link is not None:
             self.link.stop()
             self.link.channel.close()

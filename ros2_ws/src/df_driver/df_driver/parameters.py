@@ -13,7 +13,7 @@ from df_common.validation import check_field_ranges, check_integer, check_number
 
 START_MODES = ("passive", "damping", "stand_up", "sit_down")
 STALE_FALLBACKS = ("stand", "damping")
-LINKS = ("ros", "go2")
+LINKS = ("go2",)            # the Go2 protocol (df_go2): the real robot and df_sim as a Go2
 
 
 def _triple(values):
@@ -97,17 +97,14 @@ class DriverParameters:
 @dataclass
 class DriverNodeParameters:
     """The node's own wiring parameters (not used by the core)."""
-    link: str = "ros"                  # "ros": states and /leg_command over ROS topics (df_sim's ROS interface);
-    #                                    "go2": the driver owns the Go2 link (rt/lowstate in, rt/lowcmd out, go2.*)
+    link: str = "go2"                  # the driver owns the Go2 link (rt/lowstate in, rt/lowcmd out, go2.*), with
+    #                                    the robot and with df_sim as a Go2; the only link (see LINKS)
     realtime_priority: int = 0         # SCHED_FIFO priority (1-99) of the Go2 link's thread, the rest of the
-                                       # process 5 below it (link ros: all of it); 0: the default scheduler
-    match_stamps: bool = True          # a state is /joint_states + /odom (+ /foot_contacts) of one stamp
-    #                                    (simulation); false: every /joint_states with the latest /odom
-    contacts_timeout: float = 0.05     # [s] wait for /foot_contacts of the stamp while they arrive this fresh
-    odom_max_age: float = 0.05         # [s] match_stamps false: older /odom counts as missing
-    synchronous: bool = False          # apply the plan and forces the loop-timing rule names, waiting for
-    #                                    them (synchronous simulation; with link go2: lockstep over the Go2
-    #                                    link, on the LowStates' clock); false: the newest ones
+                                       # process 5 below it; 0: the default scheduler
+    odom_max_age: float = 0.05         # [s] older /mocap/odom (motion capture) counts as missing
+    synchronous: bool = False          # lockstep with df_sim's Go2 (trials): on the LowStates' clock, each state
+    #                                    answered with the plan and forces the loop-timing rule names, waiting
+    #                                    for them; false (the robot): the newest ones
     control_dt: float = 0.002          # [s] state tick (df_common.loop_timing.LoopTiming)
     mpc_every: int = 4                 # MPC ticks every N state ticks
     latency_ticks: int = 1             # plan and forces are applied this many ticks after their state
@@ -118,16 +115,12 @@ class DriverNodeParameters:
 
     def __post_init__(self):
         if self.link not in LINKS:
-            raise ValueError(f"link must be one of {LINKS}, got {self.link!r}")
+            raise ValueError(f"link must be one of {LINKS}, got {self.link!r}: the ROS-topic link is gone; df_sim is a "
+                             "Go2 on the same link (interface unitree_dds; synchronous true for lockstep)")
         check_integer("realtime_priority", self.realtime_priority, 0, 99)
-        if self.link == "go2" and self.synchronous and not self.match_stamps:
-            raise ValueError("synchronous with link go2 is lockstep with a simulated Go2: it needs match_stamps "
-                             "(each state is answered on the LowStates' own clock)")
         check_integer("start_subscribers", self.start_subscribers, 0, 100)
-        for name in ("match_stamps", "synchronous"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        check_number("contacts_timeout", self.contacts_timeout, 0.0, 1.0)
+        if not isinstance(self.synchronous, bool):
+            raise ValueError(f"synchronous must be true or false, got {self.synchronous!r}")
         check_number("odom_max_age", self.odom_max_age, 0.0, 1.0, lo_open=True)
         check_number("control_dt", self.control_dt, 0.0005, 0.02)
         for name, lo, hi in (("mpc_every", 1, 100), ("latency_ticks", 0, 100)):
@@ -136,6 +129,6 @@ class DriverNodeParameters:
                 raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
         check_number("sync_wait_timeout", self.sync_wait_timeout, 0.0, 10.0, lo_open=True)
         check_number("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)
-        for name in ("contacts_timeout", "odom_max_age", "control_dt", "sync_wait_timeout", "diagnostics_period"):
+        for name in ("odom_max_age", "control_dt", "sync_wait_timeout", "diagnostics_period"):
             setattr(self, name, float(getattr(self, name)))
 
