@@ -4,8 +4,9 @@ sim_node:
   ros__parameters:
     # --- node
     map: "maps/beam_0.15.yaml"      # terrain file (relative paths: from the working directory)
-    interface: "ros"                # "ros" (/leg_command, state topics) | "unitree_dds" (the Go2's rt/lowcmd,
-                                    # rt/lowstate; the driver's link (link go2) answers; real time or synchronous)
+    interface: "unitree_dds"        # "unitree_dds" (the Go2's rt/lowcmd, rt/lowstate; the driver's link answers, in
+                                    # real time or synchronous) | "ros" (/leg_command, state topics: a controller
+                                    # outside the stack, docs/sim.md)
     dds:                            # unitree_dds: as the driver's go2.dds.* (loopback defaults)
       interface: "lo"               # network interface
       domain_id: 1                  # CycloneDDS domain of rt/lowcmd, rt/lowstate

@@ -79,7 +79,8 @@ def node_benchmark(map_path: str, synchronous: bool, duration: float, startup_ti
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(random.randint(150, 230))
     mode = "synchronous" if synchronous else "realtime"
-    sim_cmd = [sys.executable, "-m", "df_sim.sim_node", "--ros-args", "-p", f"map:={map_path}",
+    # the sim's ROS-topic interface, answered by df_sim's own joint-PD stand (no stack)
+    sim_cmd = [sys.executable, "-m", "df_sim.sim_node", "--ros-args", "-p", f"map:={map_path}", "-p", "interface:=ros",
                "-p", f"synchronous:={'true' if synchronous else 'false'}"]
     stand_cmd = [sys.executable, "-m", "df_sim.stand_node"]
     procs = []

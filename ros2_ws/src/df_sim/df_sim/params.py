@@ -185,8 +185,9 @@ class SimParameters:
 @dataclass(frozen=True)
 class SimNodeParameters:
     map: str = "maps/beam_0.15.yaml"        # terrain file (relative paths: from the working directory)
-    interface: str = "ros"                  # "ros": /leg_command in, state topics out; "unitree_dds": the
-                                            # Go2's rt/lowcmd in, rt/lowstate out (the driver's link answers)
+    interface: str = "unitree_dds"          # "unitree_dds": the Go2's rt/lowcmd in, rt/lowstate out (the driver's
+                                            # link answers, as the robot's); "ros": /leg_command in, state topics
+                                            # out (for a controller outside the stack, docs/sim.md)
     dds: DdsParameters = field(default_factory=DdsParameters)   # unitree_dds: where rt/lowcmd, rt/lowstate are
     odom_rate: float = 250.0                # unitree_dds: /mocap/odom (the motion-capture stand-in) rate [Hz of sim
                                             # time]; with interface ros /mocap/odom goes out every tick

@@ -43,9 +43,9 @@ def test_unitree_dds_interface_runs_in_lockstep_and_unknown_interfaces_are_refus
 
 def test_a_slowed_robot_on_unitree_dds_needs_its_clock_published():
     assert SimNodeParameters(interface="unitree_dds", publish_clock=True, realtime_factor=0.5).realtime_factor == 0.5
-    assert SimNodeParameters(realtime_factor=0.5).realtime_factor == 0.5     # interface ros has /clock anyway
+    assert SimNodeParameters(interface="ros", realtime_factor=0.5).realtime_factor == 0.5   # ros has /clock anyway
     with pytest.raises(ValueError, match="needs publish_clock true"):
-        SimNodeParameters(interface="unitree_dds", realtime_factor=0.5)
+        SimNodeParameters(realtime_factor=0.5)              # unitree_dds, the default
     with pytest.raises(ValueError, match="realtime_factor"):
         SimNodeParameters(realtime_factor=0.0)
     with pytest.raises(ValueError, match="publish_clock must be true or false"):

@@ -19,7 +19,9 @@ TICK_NS = 2_000_000
 
 
 def _sim_argv(*params):
-    return node_argv("df_sim", "sim_node", f"map:={BEAM}", *params)
+    """The sim node's command line; its ROS-topic interface unless `params` name another."""
+    interface = () if any(p.startswith("interface:=") for p in params) else ("interface:=ros",)
+    return node_argv("df_sim", "sim_node", f"map:={BEAM}", *interface, *params)
 
 
 class _Tester:
