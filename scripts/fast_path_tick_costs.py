@@ -42,7 +42,12 @@ def main():
                             ("state_source.update", trial.state_source, "update"),
                             ("planner.plan", trial.planner, "plan"),
                             ("mpc.solve", trial.mpc, "solve"),
-                            ("driver.step", trial.driver, "step")):
+                            ("driver.step", trial.driver, "step"),
+                            # the Go2 link's frames (the fast path runs the nodes' robot link and simulated Go2)
+                            ("go2.publish_state (LowState out)", trial.go2, "publish_state"),
+                            ("go2.poll_answer (LowCmd in)", trial.go2, "poll_answer"),
+                            ("bridge.on_low_state (LowState read)", trial.link.bridge, "on_low_state"),
+                            ("bridge.step (gating, LowCmd built)", trial.link.bridge, "step")):
         records[core] = []
         setattr(obj, name, timed(records[core], getattr(obj, name)))
     wall, cpu = time.perf_counter(), time.thread_time_ns()

@@ -49,9 +49,9 @@ def run_robot_side(domain_id: int, max_seconds: float) -> int:
                 if not go2.channel.wait(0.05):
                     continue
                 for sample in go2.channel.take():
-                    msg, _ = go2.check_low_cmd(sample)
-                    if msg is not None:
-                        go2.echo = int(msg["reserve"])
+                    cmd, echo, _ = go2.check_low_cmd(sample)
+                    if cmd is not None:
+                        go2.echo = echo
                         state.t = time.monotonic()
                         go2.publish_state(state, accel)
         except KeyboardInterrupt:

@@ -180,7 +180,6 @@ class LockstepTrial:
     def _run(self, progress, observer=None):
         from df_common.types import ERROR
         from df_driver.state_source import MocapSample
-        from df_sim.sim_msgs import imu_as_state
 
         sim, link, go2 = self.sim, self.link, self.go2
         limit = self.cfg.time_limit()
@@ -198,7 +197,7 @@ class LockstepTrial:
             t = as_stamped(robot.t)               # the time a node reads from the state's stamp
             imu = sim.imu()
             # what df_sim's node sends each tick: the LowState, and motion capture of the same stamp
-            go2.publish_state(imu_as_state(robot, imu), imu.linear_acceleration, sim.measured_torques())
+            go2.publish_reading(robot, imu, sim.measured_torques())
             link.set_mocap(MocapSample(t, robot.position, robot.quaternion, robot.linear_velocity,
                                        robot.angular_velocity))
             ts.append(truth.t)

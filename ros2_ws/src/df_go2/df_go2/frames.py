@@ -12,7 +12,7 @@ import numpy as np
 from df_common.conventions import NUM_JOINTS
 from df_common.types import MODE_DAMPING, MODE_PASSIVE, MODE_WALK, LegCommand
 from df_go2 import motor_order
-from df_go2.codec import low_cmd_codec, low_state_codec
+from df_go2.codec import DecodeError, low_cmd_codec, low_state_codec
 from df_go2.crc import SampleCrc
 from df_go2.layout import LOW_CMD, LOW_STATE
 from df_go2.protocol import LOWCMD_HEAD, LOWCMD_LEVEL_FLAG, MOTOR_MODE_OFF, MOTOR_MODE_SERVO
@@ -98,3 +98,45 @@ def leg_command_from_low_cmd(msg: dict, t: float) -> LegCommand:
                       position=motor_order.slots_to_joints(msg["motor_cmd.q"]).astype(float),
                       velocity=motor_order.slots_to_joints(msg["motor_cmd.dq"]).astype(float),
                       kp=kp, kd=kd, torque=tau, mode=mode)
+
+
+class LowCmdReader:
+    """LowCmd samples read in place, as the robot takes them (df_sim's simulated Go2): the Go2's
+    header bytes and level_flag, the CRC, finite values, then the command in stack order. The same
+    checks and numbers as decoding the whole message (`leg_command_from_low_cmd`), without building
+    its dict every 2 ms tick."""
+    REJECTIONS = ("malformed", "bad_header", "bad_crc", "non_finite")
+
+    def __init__(self):
+        self.codec = low_cmd_codec()
+        self.crc = SampleCrc(LOW_CMD)
+        view = self.codec.view
+        self._head, self._level_flag, self._reserve = view("head"), view("level_flag"), view("reserve")
+        self._crc_field = view("crc")
+        self._joints = tuple(view(f"motor_cmd.{k}") for k in ("q", "dq", "kp", "kd", "tau"))
+
+    def read(self, sample, t: float):
+        """(LegCommand, echo, "", "") of an acceptable LowCmd sample (echo: its `reserve`), or
+        (None, None, kind, why), kind one of REJECTIONS."""
+        try:
+            self.codec.load(sample)
+        except DecodeError as e:
+            return None, None, "malformed", str(e)
+        if tuple(self._head) != LOWCMD_HEAD or int(self._level_flag) != LOWCMD_LEVEL_FLAG:
+            return None, None, "bad_header", f"header {bytes(self._head).hex()} level_flag {int(self._level_flag):#x}"
+        if not self.crc.check(sample):
+            return None, None, "bad_crc", f"CRC {int(self._crc_field):#010x} != {self.crc.compute(sample):#010x}"
+        slots = motor_order.STACK_TO_SLOT
+        q, dq, kp, kd, tau = (v[slots].astype(float) for v in self._joints)
+        if not np.isfinite(q).all() or not np.isfinite(dq).all() or not np.isfinite(kp).all() \
+                or not np.isfinite(kd).all() or not np.isfinite(tau).all():
+            return None, None, "non_finite", "non-finite motor command"
+        servo = self.codec.field("motor_cmd.mode")[slots] == MOTOR_MODE_SERVO
+        if not servo.all():
+            kp, kd, tau = np.where(servo, kp, 0.0), np.where(servo, kd, 0.0), np.where(servo, tau, 0.0)
+        if not kp.any() and not tau.any():
+            mode = MODE_DAMPING if kd.any() else MODE_PASSIVE
+        else:
+            mode = MODE_WALK
+        return LegCommand(t=float(t), position=q, velocity=dq, kp=kp, kd=kd, torque=tau, mode=mode), \
+            int(self._reserve), "", ""

@@ -85,3 +85,51 @@ def test_low_state_writer_is_the_reference_encoding():
         m["foot_force_est"] = m["foot_force"]
         m["tick"], m["reserve"] = tick & 0xFFFFFFFF, (tick - 1) & 0xFFFFFFFF
         assert sample == codec.encode(crc.seal(m))
+
+
+def test_low_cmd_reader_gives_the_decoded_message_s_command_and_refuses_what_the_robot_refuses():
+    """LowCmdReader (df_sim's Go2 reads every LowCmd with it) equals decoding the whole message
+    (leg_command_from_low_cmd) on random commands, motors off included, and names each rejection."""
+    from df_common.types import MODE_DAMPING, MODE_PASSIVE
+    from df_go2.frames import LowCmdReader, leg_command_from_low_cmd
+
+    rng = np.random.default_rng(3)
+    reader, writer, codec = LowCmdReader(), LowCmdWriter(), low_cmd_codec()
+    for k in range(50):
+        arrays = [rng.normal(size=NUM_JOINTS) for _ in range(5)]
+        if k % 5 == 1:
+            arrays[2][:] = 0.0                   # kp 0, no torque: damping
+            arrays[4][:] = 0.0
+        if k % 5 == 2:
+            for a in arrays[2:]:
+                a[:] = 0.0                       # passive
+        sample = writer.encode(*arrays, echo=k)
+        if k % 5 == 3:                           # one motor switched off: no gains, no torque there
+            msg = codec.decode(sample)
+            msg["motor_cmd.mode"][motor_order.STACK_TO_SLOT[4]] = MOTOR_MODE_OFF
+            sample = _resealed(codec, msg)
+        cmd, echo, kind, why = reader.read(sample, 0.5)
+        ref = leg_command_from_low_cmd(codec.decode(sample), 0.5)
+        assert (echo, kind, why) == (k, "", "")
+        for field in ("position", "velocity", "kp", "kd", "torque"):
+            assert np.array_equal(getattr(cmd, field), getattr(ref, field)), (k, field)
+        assert cmd.mode == ref.mode and cmd.t == 0.5
+        if k % 5 == 1:
+            assert cmd.mode == MODE_DAMPING
+        if k % 5 == 2:
+            assert cmd.mode == MODE_PASSIVE
+    good = writer.encode(*(np.zeros(NUM_JOINTS) for _ in range(5)))
+    assert reader.read(good[:20], 0.0)[2] == "malformed"
+    bad_crc = bytearray(good)
+    bad_crc[-8] ^= 0xFF
+    assert reader.read(bytes(bad_crc), 0.0)[2] == "bad_crc"
+    msg = codec.decode(good)
+    msg["level_flag"] = 0x00
+    assert reader.read(_resealed(codec, msg), 0.0)[2] == "bad_header"
+    nan = writer.encode(np.full(NUM_JOINTS, np.nan), *(np.zeros(NUM_JOINTS) for _ in range(4)))
+    assert reader.read(nan, 0.0)[2] == "non_finite"
+
+
+def _resealed(codec, msg):
+    """The sample of a message dict, its CRC recomputed (a robot-valid frame)."""
+    return codec.encode(low_cmd_crc().seal(msg))

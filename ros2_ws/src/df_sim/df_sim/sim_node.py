@@ -207,7 +207,7 @@ class SimNode(Node):
             # The robot's state goes out as LowState first (the bridge stamps what it publishes with
             # its own clock); /mocap/odom, as motion capture, carries this machine's clock at
             # measurement (sim time when /clock is published).
-            self.go2.publish_state(imu_as_state(state, imu), imu.linear_acceleration, self.sim.measured_torques())
+            self.go2.publish_reading(state, imu, self.sim.measured_torques())
             if self.config.synchronous:
                 # lockstep: motion capture of the state's own stamp (the link waits for it), every tick
                 self.pub_odom.publish(conv.odom_msg(state))

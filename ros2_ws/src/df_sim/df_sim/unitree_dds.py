@@ -20,6 +20,7 @@ The protocol carries no driver mode, so LegCommand.mode is inferred: MODE_PASSIV
 torque), MODE_DAMPING (kp 0, kd > 0, no torque) or MODE_WALK (anything else).
 """
 
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -28,13 +29,8 @@ import numpy as np
 
 from df_common.rotations import matrix_to_rpy, quat_to_matrix
 from df_common.types import RobotState
-from df_common.validation import all_finite
-from df_go2.protocol import LOWCMD_HEAD, LOWCMD_LEVEL_FLAG
-from df_go2.codec import DecodeError, low_cmd_codec
-from df_go2.crc import SampleCrc
-from df_go2.frames import LowStateWriter, leg_command_from_low_cmd
+from df_go2.frames import LowCmdReader, LowStateWriter
 from df_go2.dds import DdsParameters, LowLevelChannel
-from df_go2.layout import LOW_CMD
 
 INT16_MAX = np.iinfo(np.int16).max
 
@@ -62,8 +58,7 @@ class SimulatedGo2Dds:
             raise ValueError("give the DDS parameters or an open channel, not both")
         self.counts = LowCmdCounts()
         self._on_leg_command = on_leg_command
-        self._cmd_codec = low_cmd_codec()
-        self._cmd_crc = SampleCrc(LOW_CMD)
+        self._reader = LowCmdReader()
         self._writer = LowStateWriter()
         self._last_tick = None             # tick of the LowState last published
         self._answered = False             # ... answered by a LowCmd echoing it (df_go2.frames) before the next
@@ -77,26 +72,16 @@ class SimulatedGo2Dds:
 
     # --- commands ---------------------------------------------------------------------------
 
-    def check_low_cmd(self, sample):
-        """(message dict, None) for an acceptable LowCmd sample, (None, reason) otherwise; counts."""
+    def check_low_cmd(self, sample, t: float = 0.0):
+        """(LegCommand, echo, None) for an acceptable LowCmd sample, (None, None, reason) otherwise;
+        counts (df_go2.frames.LowCmdReader: header, level_flag, CRC, finite values)."""
         self.counts.received += 1
-        try:
-            msg = self._cmd_codec.decode(sample)
-        except DecodeError as e:
-            self.counts.malformed += 1
-            return None, str(e)
-        if tuple(msg["head"]) != LOWCMD_HEAD or msg["level_flag"] != LOWCMD_LEVEL_FLAG:
-            self.counts.bad_header += 1
-            return None, f"header {bytes(msg['head']).hex()} level_flag {msg['level_flag']:#x}"
-        if not self._cmd_crc.check(sample):
-            self.counts.bad_crc += 1
-            return None, f"CRC {msg['crc']:#010x} != {self._cmd_crc.compute(sample):#010x}"
-        if not all_finite(*(msg[k] for k in ("motor_cmd.q", "motor_cmd.dq", "motor_cmd.kp", "motor_cmd.kd",
-                                             "motor_cmd.tau"))):
-            self.counts.non_finite += 1
-            return None, "non-finite motor command"
+        cmd, echo, kind, why = self._reader.read(sample, t)
+        if cmd is None:
+            setattr(self.counts, kind, getattr(self.counts, kind) + 1)
+            return None, None, why
         self.counts.accepted += 1
-        return msg, None
+        return cmd, echo, None
 
     def poll(self, t: float, timeout: float = 0.0):
         """Take every LowCmd received since the last poll (waiting up to `timeout` s for one); returns
@@ -105,17 +90,17 @@ class SimulatedGo2Dds:
             self.channel.wait(timeout)
         newest = None
         for sample in self.channel.take():
-            msg, _ = self.check_low_cmd(sample)
-            if msg is None:
+            cmd, echo, _ = self.check_low_cmd(sample, t)
+            if cmd is None:
                 continue
-            newest = leg_command_from_low_cmd(msg, t)
+            newest = cmd
             with self._lock:
-                self.echo = int(msg["reserve"])
-                if self.echo == self._last_tick:
+                self.echo = echo
+                if echo == self._last_tick:
                     self._answered = True
-                    self._answer = newest
+                    self._answer = cmd
             if self._on_leg_command is not None:
-                self._on_leg_command(newest)
+                self._on_leg_command(cmd)
         return newest
 
     def poll_answer(self, t: float, timeout: float = 0.0):
@@ -130,10 +115,28 @@ class SimulatedGo2Dds:
     def publish_state(self, state: RobotState, linear_acceleration_body, joint_torques=None, tick=None):
         """Publish one LowState: joints (stack order in, Go2 order out), IMU (quaternion w, x, y, z,
         body-frame gyro and specific force, rpy), foot forces (world z of state.foot_forces, N),
-        the robot tick (ms) and the CRC (df_go2.frames.LowStateWriter)."""
-        q = np.asarray(state.quaternion, dtype=float)
-        R = quat_to_matrix(q)
-        fz = np.clip(np.rint(np.nan_to_num(np.asarray(state.foot_forces, dtype=float)[:, 2])), 0, INT16_MAX)
+        the robot tick (ms) and the CRC (df_go2.frames.LowStateWriter). The IMU's orientation and
+        angular velocity (world frame) are state.quaternion and state.angular_velocity."""
+        R = quat_to_matrix(state.quaternion)
+        self._publish(state, state.quaternion, R.T @ np.asarray(state.angular_velocity, dtype=float),
+                      linear_acceleration_body, matrix_to_rpy(R), joint_torques, tick)
+
+    def publish_reading(self, state: RobotState, imu, joint_torques=None):
+        """publish_state with the IMU's own reading (df_sim's ImuReading: orientation, body-frame
+        angular velocity and specific force), as the simulated robot measures it each tick."""
+        x, y, z, w = (float(v) for v in imu.orientation)
+        # roll, pitch, yaw of the orientation (Z-Y-X, as df_common.rotations.matrix_to_rpy), from
+        # its rotation matrix's last row and first column
+        n = x * x + y * y + z * z + w * w
+        r20, r21, r22 = 2 * (x * z - y * w) / n, 2 * (y * z + x * w) / n, 1 - 2 * (x * x + y * y) / n
+        r00, r10 = 1 - 2 * (y * y + z * z) / n, 2 * (x * y + z * w) / n
+        rpy = (math.atan2(r21, r22), -math.asin(min(max(r20, -1.0), 1.0)), math.atan2(r10, r00))
+        self._publish(state, imu.orientation, imu.angular_velocity, imu.linear_acceleration, rpy, joint_torques,
+                      None)
+
+    def _publish(self, state, quaternion, gyro_body, accel_body, rpy, joint_torques, tick):
+        forces = np.asarray(state.foot_forces, dtype=float)[:, 2]
+        fz = np.minimum(np.maximum(np.rint(np.where(np.isfinite(forces), forces, 0.0)), 0.0), INT16_MAX)
         tick = (int(round(state.t * 1000.0)) if tick is None else int(tick)) & 0xFFFFFFFF
         with self._lock:
             echo = self.echo
@@ -144,9 +147,8 @@ class SimulatedGo2Dds:
                 self._answer = None
             self._last_tick, self._answered = tick, self._answer is not None
         sample = self._writer.encode(state.joint_positions, state.joint_velocities,
-                                     0.0 if joint_torques is None else joint_torques, q,
-                                     R.T @ np.asarray(state.angular_velocity, dtype=float), linear_acceleration_body,
-                                     matrix_to_rpy(R), fz, tick, echo)
+                                     0.0 if joint_torques is None else joint_torques, quaternion, gyro_body,
+                                     accel_body, rpy, fz, tick, echo)
         self._last_sample = sample
         self.channel.write(sample)
 
