@@ -195,6 +195,8 @@ class Go2Link:
             while self._running:
                 self.step()
         except Exception as e:          # the robot must not be left with its last command
+            if isinstance(e, LockstepStall) and not self._running:
+                return                  # stopped while a lockstep state waited for its inputs: stop() damps
             self.error = f"robot link failed: {type(e).__name__}: {e}"
             self._damp_out(self.error)
 
