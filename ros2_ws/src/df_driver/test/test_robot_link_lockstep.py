@@ -147,6 +147,9 @@ def test_in_its_thread_the_link_waits_for_the_inputs_however_long_they_take(rig,
             time.sleep(0.01)
             echoes = robot.echoes()
         assert echoes == [2] and link.stats.waiting_for == ""
+        send(link, robot, 10)                             # needs MPC tick 8's inputs, which never come
+        time.sleep(0.2)
+        assert "plan and /mpc/forces" in link.stats.waiting_for
     finally:
-        link.stop()
-    assert not link.error
+        link.stop()                                       # a stop while it waits: a normal end
+    assert not link.alive and not link.error
