@@ -58,7 +58,8 @@ def _same_names(kind, *names) -> tuple:
 _ROBOT_STATE_FIELDS = (("joint_positions", "joint_position", float, (NUM_JOINTS,)),
                        ("joint_velocities", "joint_velocity", float, (NUM_JOINTS,)),
                        ("foot_contact", "in_contact", bool, (NUM_LEGS,)),
-                       ("foot_forces", "foot_force", float, (NUM_LEGS, 3)))
+                       ("foot_forces", "foot_force", float, (NUM_LEGS, 3)),
+                       *_same_names(bool, "mpc_forces_applied"))
 _FOOT_CONTACTS_FIELDS = (("foot_contact", "in_contact", bool, (NUM_LEGS,)),
                          ("foot_forces", "force", float, (NUM_LEGS, 3)))
 _PLAN_FIELDS = (*_same_names(float, "dt", "gait_phase", "swing_apex_height"), *_same_names(int, "clipped_footholds"),

@@ -32,6 +32,9 @@ class RobotState:
     joint_velocities: np.ndarray    # (12,) [rad/s]
     foot_contact: np.ndarray = field(default_factory=lambda: np.zeros(NUM_LEGS, dtype=bool))
     foot_forces: np.ndarray = field(default_factory=lambda: np.zeros((NUM_LEGS, 3)))  # world, N
+    # the controller's commands since the previous MPC tick all applied MPC forces (df_msgs/RobotState:
+    # the driver sets it; false while it stands up or damps: the MPC's wrench observer restarts)
+    mpc_forces_applied: bool = True
 
     def is_finite(self) -> bool:
         return all_finite(self.t, self.position, self.quaternion, self.linear_velocity, self.angular_velocity,

@@ -189,6 +189,7 @@ class DriverNode(Node):
         if state is None:
             return
         if self.link.lockstep is None and self.state_gate.due(state.t):
+            state.mpc_forces_applied = self.link.take_forces_applied()
             self.pub_robot_state.publish(conv.robot_state_to_msg(state))
         if state.t - self._last_bag_t >= self._bag_gap or state.t < self._last_bag_t:
             self._last_bag_t = state.t

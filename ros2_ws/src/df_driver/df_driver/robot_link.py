@@ -131,6 +131,7 @@ class Go2Link:
         self._answered_tick = None       # lockstep: the tick last answered, and its LowCmd
         self._answer = None
         self._mpc_state = None           # lockstep: the last MPC tick's state (sent again while awaited)
+        self._forces_missed = True       # a command since the last MPC-tick state applied no MPC forces
 
     # --- inputs from the ROS thread -------------------------------------------------------------
 
@@ -274,6 +275,7 @@ class Go2Link:
             # command watchdog damps if it lasts (watchdog_timeout)
             self.stats.state_problems += 1
             self.stats.last_state_problem = problem
+            self._forces_missed = True
             cmd = None
         else:
             if lockstep is None:
@@ -281,16 +283,25 @@ class Go2Link:
             else:
                 mpc_tick = lockstep.gate.due(stamp)
                 if mpc_tick:
+                    state.mpc_forces_applied = self.take_forces_applied()
                     self._mpc_state = state
                     lockstep.on_mpc_state(state)
                 plan, forces = self._lockstep_inputs(stamp)
             cmd = self.controller.step(state, plan, forces, state_fault=source.fault)
             source.plan_applied(plan)
             self.bridge.on_leg_command(now, cmd)
+            if not math.isfinite(cmd.forces_t):
+                self._forces_missed = True
         low_cmd = self.bridge.step(now)
         if lockstep is not None:
             self._answered_tick, self._answer = measured.tick, low_cmd
         return low_cmd, Tick(state, measured, cmd, math.nan, plan, mpc_tick)
+
+    def take_forces_applied(self) -> bool:
+        """Whether every command since the last call applied MPC forces (the MPC-tick state's
+        `mpc_forces_applied`: the MPC's wrench observer restarts when not); starts the count again."""
+        applied, self._forces_missed = not self._forces_missed, False
+        return applied
 
     def _lockstep_inputs(self, stamp):
         """The plan and forces the loop-timing rule names for the state at `stamp`, waited for."""

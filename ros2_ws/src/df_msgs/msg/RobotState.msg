@@ -8,3 +8,6 @@ float64[12] joint_position      # [rad] stack order: FL, FR, RL, RR x hip, thigh
 float64[12] joint_velocity      # [rad/s]
 bool[4] in_contact              # foot in contact (FL, FR, RL, RR)
 float64[12] foot_force          # force from the ground on each foot [N], world frame (FL x y z, ...)
+bool mpc_forces_applied         # every command since the previous /robot_state applied the MPC's forces (false while
+                                # the driver stands up, damps, or holds a stand on stale forces): the MPC's wrench
+                                # observer restarts when it is false (docs/mpc.md, "The external wrench")
