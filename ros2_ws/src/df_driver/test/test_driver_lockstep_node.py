@@ -111,6 +111,9 @@ def test_the_lockstep_driver_answers_each_state_with_the_inputs_the_loop_timing_
             send_state(80 * TICK)
             damping = answer(80 * TICK, 10)
             assert damping is not None and not np.any(damping.kp) and np.all(damping.kd > 0)
+            # standing up the commands apply no MPC forces, walking they do: /robot_state says which
+            applied = {round(conv.time_from_msg(m.header.stamp), 6): m.mpc_forces_applied for m in robot_states}
+            assert applied[0.0] is False and applied[round(76 * TICK, 6)] is True, applied
             stamps = {round(conv.time_from_msg(m.header.stamp), 6) for m in robot_states}
             assert {round(4 * k * TICK, 6) for k in range(20)} <= stamps, sorted(stamps)
             assert spin_until(lambda: len(joint_states) >= 80, 10, spin=0.01), len(joint_states)

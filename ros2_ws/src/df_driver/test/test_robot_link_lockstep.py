@@ -101,6 +101,8 @@ def test_the_state_is_stamped_by_its_tick_and_the_safety_core_runs_on_it(rig):
         assert link.step(timeout=0.0) is not None
     assert link.bridge.status.state == ACTIVE and link.bridge.status.watchdog_trips == 0
     assert robot.echoes() == list(range(4, 200, 2))
+    # standing up, no command applied the MPC's forces: every MPC-tick state says so (the wrench observer restarts)
+    assert len(sent) == 25 and not any(s.mpc_forces_applied for s in sent)
 
 
 def test_a_tick_asked_again_gets_the_same_low_cmd_and_nothing_is_recomputed(rig):
