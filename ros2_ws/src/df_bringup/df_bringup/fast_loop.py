@@ -195,6 +195,8 @@ class LockstepTrial:
                 faults.append(driver_fault(t, self.driver.status))
             if np.isfinite(cmd.forces_t):
                 ages.append((t - cmd.forces_t) * 1e3)
+            else:
+                self.mpc.forces_not_applied()
             cmd_t.append(t)
             if observer is not None:
                 observer(sim, plan)          # each tick: the sim at t (before stepping), the plan applied

@@ -49,6 +49,15 @@ class WrenchObserver:
         self._prev = None                     # (t, x0) of the last solve recorded
         self._solves = []                     # (t, total force (3,), moment about the CoM (3,)), oldest first
 
+    def forces_not_applied(self):
+        """The robot was not driven by the recorded solves (the driver standing up on its own PD and
+        weight share, damping): the momentum balance above no longer holds, so the estimate and
+        what it was built from are dropped, and it starts again from zero with the next solve.
+        Without this the MPC's open loop during the stand-up wound the estimate up to its clamp
+        (about 60 N upward when walking started: docs/mpc.md "The external wrench")."""
+        if self._prev is not None or self.force.any() or self.torque.any():
+            self.reset()
+
     @property
     def wrench(self) -> np.ndarray:
         return np.concatenate([self.force, self.torque])

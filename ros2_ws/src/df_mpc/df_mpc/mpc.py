@@ -88,6 +88,13 @@ class CentroidalMpc:
         if self.observer is not None:
             self.observer.reset()
 
+    def forces_not_applied(self):
+        """The driver's last command did not apply this MPC's forces (stand-up, damping, no fresh
+        forces): the wrench observer restarts (WrenchObserver.forces_not_applied). Called by
+        whoever sees the commands: df_bringup's lockstep loop, mpc_node from /leg_command."""
+        if self.observer is not None:
+            self.observer.forces_not_applied()
+
     # --- input checks ---------------------------------------------------------------------------
 
     def check_inputs(self, state: RobotState, plan: Plan):

@@ -12,7 +12,7 @@ from df_common import msg_conversions as conv
 from df_common.loop_timing import LoopTiming, stamp_ns
 from df_common.node_support import OK, WARN, DiagnosticsReporter, InputLoop, declare_dataclass_parameters, \
     log_parameters, run_node, set_realtime_priority
-from df_msgs.msg import MpcForces, RobotState as RobotStateMsg
+from df_msgs.msg import LegCommand as LegCommandMsg, MpcForces, RobotState as RobotStateMsg
 from df_msgs.msg import Plan as PlanMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -46,6 +46,9 @@ class MpcNode(Node):
         state_qos = reliable if self.config.match_stamps else newest
         self.loop.subscribe(RobotStateMsg, "robot_state", self._on_robot_state, state_qos)
         self.loop.subscribe(PlanMsg, "plan", self._on_plan, reliable)
+        # the driver's commands say whether they applied MPC forces (forces_stamp 0: not, e.g. while
+        # it stands up): the wrench observer holds only while they did (docs/mpc.md)
+        self.loop.subscribe(LegCommandMsg, "leg_command", self._on_leg_command, newest)
         self.create_timer(self.config.diagnostics_period, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -66,6 +69,10 @@ class MpcNode(Node):
             "from the URDF")
 
     # --- inputs ---------------------------------------------------------------------------------
+
+    def _on_leg_command(self, msg):
+        if msg.forces_stamp.sec == 0 and msg.forces_stamp.nanosec == 0:
+            self.mpc.forces_not_applied()
 
     def _on_robot_state(self, msg):
         t_ns = stamp_ns(msg.header.stamp)

@@ -101,3 +101,33 @@ def test_forces_that_act_after_the_delay_are_not_read_as_a_push(body):
             assert ahead[4] == pytest.approx(x1[10] * delay + 10.0 * delay ** 2 / body.mass, rel=1e-9)
     assert np.abs(estimates[delay]).max() < 1e-9                     # on time: no push
     assert estimates[0.0][1] == pytest.approx(-20.0 * delay / period)  # a delay ignored: a 10 N phantom
+
+
+def test_forces_the_driver_did_not_apply_wind_nothing_up(body):
+    """While the driver stands up on its own PD and weight share, the MPC's forces are not what
+    holds the body: its solves (here 60 N short of the weight, as when the reference is lower than
+    the standing body) read as a 60 N upward push unless the observer is told, each tick, that
+    they were not applied. Once they are, it estimates from zero again."""
+    lowering = np.tile([0.0, 0.0, (body.weight - 60.0) / 4], (4, 1))
+    hover = np.tile([0.0, 0.0, body.weight / 4], (4, 1))
+    x = np.zeros(13)
+    x[12] = body.gravity                             # the body held still throughout
+    estimates = {}
+    for told in (False, True):
+        mpc = CentroidalMpc(MpcParameters(disturbance_time_constant=0.05, force_delay=0.004), body)
+        obs = mpc.observer
+        for k in range(100):                          # 0.8 s of stand-up at 125 Hz
+            t = 0.008 * k
+            obs.update(t, x)
+            obs.record(t, x, lowering, np.zeros((4, 3)))
+            if told:
+                for _ in range(3):                    # the driver's commands of the window
+                    mpc.forces_not_applied()
+        estimates[told] = obs.force.copy()
+        for k in range(100, 103):                     # walking: the forces act
+            obs.update(0.008 * k, x)
+            obs.record(0.008 * k, x, hover, np.zeros((4, 3)))
+        if told:
+            assert np.abs(obs.update(0.008 * 103, x)).max() < 1e-6
+    assert estimates[False][2] == pytest.approx(60.0, abs=0.5)      # the wind-up seen in the trials
+    assert not estimates[True].any()
