@@ -34,6 +34,7 @@ planner_node:
     foot_radius: 0.022              # df_sim's foot spheres: a foothold keeps this clearance to every edge [m]
     # --- footholds
     velocity_feedback_gain: 0.18    # k in k (v - v_cmd) [s], about sqrt(h / g)
+    lateral_position_gain: 0.0      # k_y in k_y (y - y_ref): footholds follow the body's lateral offset from its reference (the beam axis)
     reach_fraction: 0.9             # fraction of thigh + calf a stance leg may extend to
     continuity_weight: 0.5          # preference for the previous foothold when projecting (< 1)
     stance_width_on_beam: 0.05       # [m] narrowest beam stance: feet at +-this from the axis (docs/conventions.md: 0.05 best on 0.15 m)

@@ -60,16 +60,20 @@ class FootholdPlanner:
     def target(self, leg: int, path, touchdown: float, stance: float, v_error) -> FootholdTarget:
         """Steps 1-2 for the swing landing at `touchdown` and followed by `stance` seconds of
         stance, on `path` (df_planner.body_reference.ReferencePath); v_error = measured minus
-        commanded world velocity (vx, vy)."""
+        commanded world velocity (vx, vy), and optionally measured minus reference lateral position
+        (y): (ex, ey[, ey_position])."""
         ox, oy = self._offsets[leg]
-        ex, ey = v_error
+        ex, ey = v_error[0], v_error[1]
         k = self.params.velocity_feedback_gain
+        # lateral feedback: velocity (Raibert / capture point) and, with lateral_position_gain, the
+        # body's lateral offset from its reference (on a beam: from the axis)
+        lateral = k * ey + (self.params.lateral_position_gain * v_error[2] if len(v_error) > 2 else 0.0)
         half = 0.5 * stance
         x, y, yaw, vx, vy = path.sample_at(touchdown)
         c, s = math.cos(yaw), math.sin(yaw)
-        # Hip at touchdown + v_ref T_stance / 2 + k (v - v_cmd).
+        # Hip at touchdown + v_ref T_stance / 2 + k (v - v_cmd) (+ k_y (y - y_ref)).
         ax = x + c * ox - s * oy + half * vx + k * ex
-        ay = y + s * ox + c * oy + half * vy + k * ey
+        ay = y + s * ox + c * oy + half * vy + lateral
         xm, ym, yawm, _, _ = path.sample_at(touchdown + half)
         c, s = math.cos(yawm), math.sin(yawm)
         centre = (xm + c * ox - s * oy, ym + s * ox + c * oy)
@@ -77,7 +81,7 @@ class FootholdPlanner:
         if self.beams.beams:
             w, axis = self.beams.weight_at(ax, ym)
             if w > 0.0:
-                y_beam = axis + self._side[leg] * self._beam_stance(ax, axis, abs(oy)) + k * ey
+                y_beam = axis + self._side[leg] * self._beam_stance(ax, axis, abs(oy)) + lateral
                 ay = w * y_beam + (1.0 - w) * ay
                 beam = self.beams.beam_under(ax, ay)
                 if beam is not None:

@@ -41,6 +41,8 @@ class PlannerParameters:
     #                                                             clearance to every edge
     # Footholds.
     velocity_feedback_gain: float = ranged(0.18, 0.0, 1.0)  # [s] k in k (v - v_cmd); about sqrt(h / g) for the Go2
+    lateral_position_gain: float = ranged(0.0, 0.0, 1.0)    # k_y in k_y (y - y_ref): footholds follow the body's
+    #                                                         lateral offset from its reference (the beam's axis)
     reach_fraction: float = ranged(0.9, 0.5, 1.0)           # fraction of the thigh + calf length a stance leg may
     #                                                         extend to
     continuity_weight: float = ranged(0.5, 0.0, 1.0, hi_open=True)  # preference for the previous foothold when

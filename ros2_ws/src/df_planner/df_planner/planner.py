@@ -164,8 +164,11 @@ class FootstepPlanner:
                                  (0.0, 0.0, 0.0), self.beams)
         else:
             path = ReferencePath(t, state.position[:2], self._yaw_ref, command, self.beams)
-        _, _, _, vx_now, vy_now = path.sample_at(t)
-        v_error = (float(state.linear_velocity[0]) - vx_now, float(state.linear_velocity[1]) - vy_now)
+        _, y_now, _, vx_now, vy_now = path.sample_at(t)
+        # measured minus reference now: world vx, vy, and the lateral position (the reference starts
+        # at the measured base, so y_now differs from it only where a beam pulls it to the axis)
+        v_error = (float(state.linear_velocity[0]) - vx_now, float(state.linear_velocity[1]) - vy_now,
+                   float(state.position[1]) - y_now)
         return path, v_error
 
     def _plan_legs(self, sched, t, feet, feet_list, path, v_error, notes):

@@ -129,6 +129,26 @@ def test_velocity_error_moves_the_foothold_by_the_feedback_gain(beam_map, go2_mo
     np.testing.assert_allclose(b.foothold[:, 0] - a.foothold[:, 0], k * 0.1, atol=1e-9)
 
 
+def test_a_body_off_the_beam_axis_moves_the_footholds_after_it_clipped_to_the_beam(beam_map, go2_model,
+                                                                                    make_state):
+    """lateral_position_gain k_y: a body 2 cm left of the axis puts every foot k_y * 2 cm further
+    left (the support follows the body, as a capture point does), and a foot the shift would put
+    past the edge stays within the foot radius of it (|y| <= 0.075 - r) and counts as clipped."""
+    k_y, offset = 0.5, 0.02
+    params = PlannerParameters(gait="trot", duty_factor=0.5, lateral_position_gain=k_y)
+    centred = np.array([p.foothold[:, 1] for p in _walk_straight(
+        FootstepPlanner(beam_map, params, go2_model), make_state)[10:]])
+    planner = FootstepPlanner(beam_map, params, go2_model)
+    ys = np.array([p.foothold[:, 1] for p in _walk_straight(planner, make_state, y=offset)[10:]])
+    np.testing.assert_allclose(ys[:, [1, 3]] - centred[:, [1, 3]], k_y * offset, atol=1e-9)   # right feet: inward
+    assert ys[:, [0, 2]] == pytest.approx(0.075 - R, abs=1e-9)                                # left: at the edge
+    assert planner.clipped_footholds > 0
+    # the default gain leaves the stance on the axis whatever the body's offset
+    default = FootstepPlanner(beam_map, PlannerParameters(gait="trot", duty_factor=0.5), go2_model)
+    ys0 = np.array([p.foothold[:, 1] for p in _walk_straight(default, make_state, y=offset)[10:]])
+    np.testing.assert_allclose(ys0, centred, atol=1e-9)
+
+
 @pytest.mark.parametrize("width, half_stance", [(0.20, 0.075), (0.30, 0.125)])
 def test_a_wider_beam_gets_a_wider_stance_up_to_the_nominal_one(width, half_stance, go2_model, make_state):
     """As wide as the beam allows less beam_stance_margin (3 mm beyond the foot radius), never
