@@ -38,6 +38,7 @@ driver_node:
     late_touchdown_rate: 0.3        # [m/s] a late foot keeps reaching down this fast ...
     late_touchdown_max_depth: 0.06  # [m] ... until contact or this far below the foothold
     use_foot_contacts: true         # false: stance and swing from the schedule alone
+    touchdown_contact_ticks: 3      # early/late touchdown: the contact flag in this many consecutive states (a flicker is no landing)
     velocity_damping: 0.005         # [m] damping of the 3x3 velocity solves near singularities
     # --- node wiring
     link: ros                       # ros: states and /leg_command as ROS topics (df_sim's ROS interface, lockstep);

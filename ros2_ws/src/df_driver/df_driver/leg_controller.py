@@ -82,7 +82,8 @@ class LegController:
         start = parse_mode(p.start_mode)
         self.modes = ModeRequests(start, p.auto_walk)
         self.swing = [SwingTracker(p.early_touchdown_phase, p.late_touchdown_rate,
-                                   p.late_touchdown_max_depth, p.use_foot_contacts) for _ in range(NUM_LEGS)]
+                                   p.late_touchdown_max_depth, p.use_foot_contacts, p.touchdown_contact_ticks)
+                      for _ in range(NUM_LEGS)]
         self._ramp = None            # PoseRamp of stand-up, sit-down or the return to standing
         self._last_t = None
         self._last_q_raw = self.standing_pose.copy()   # last finite measured joints (unclipped)

@@ -66,6 +66,8 @@ class DriverParameters:
     late_touchdown_rate: float = ranged(0.3, 0.0, 5.0)      # [m/s] how fast a late foot keeps reaching down
     late_touchdown_max_depth: float = ranged(0.06, 0.0, 0.3)  # [m] below the foothold; then the leg is taken as stance
     use_foot_contacts: bool = True                          # false: stance/swing from the schedule alone
+    touchdown_contact_ticks: int = 3                        # a touchdown needs the contact flag in this many
+    #                                                         consecutive states (one flickering flag is no landing)
     velocity_damping: float = ranged(0.005, 0.0, 0.2)       # [m] damping of the 3x3 velocity solves near singularity
 
     def __post_init__(self):
@@ -76,6 +78,7 @@ class DriverParameters:
             raise ValueError(f"start_mode must be one of {START_MODES}, got {self.start_mode!r}")
         if self.stale_fallback not in STALE_FALLBACKS:
             raise ValueError(f"stale_fallback must be one of {STALE_FALLBACKS}, got {self.stale_fallback!r}")
+        check_integer("touchdown_contact_ticks", self.touchdown_contact_ticks, 1, 50)
         for name in ("auto_walk", "stand_weight_feedforward", "stance_nonlinear_effects",
                      "swing_inertial_feedforward", "use_foot_contacts"):
             if not isinstance(getattr(self, name), bool):

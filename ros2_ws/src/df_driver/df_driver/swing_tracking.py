@@ -8,7 +8,10 @@ plan's swing for that leg, and stands otherwise. These are the same times the sw
 df_planner's gait timing the rule gives the gait's stance set at every instant, hence plan.contact[k]
 (stance at the step's midpoint t0 + (k + 1/2) dt) at each step's midpoint. +inf times: no swing.
 
-Contact events refine the schedule (when use_foot_contacts):
+Contact events refine the schedule (when use_foot_contacts). "Contact" is the flag held in
+touchdown_contact_ticks consecutive states: a Go2 foot sensor's flag flickers (df_sim's trial
+variation flips it with probability 0.01 per state), and one flipped flag in the second half of a
+swing, about one swing in three, ended it with the foot still in the air (docs/driver.md).
 - early touchdown: contact after early_touchdown_phase of the swing ends the swing: stance.
 - late touchdown: schedule says stance but no contact since the swing's late part: the foot keeps
   reaching down below the foothold at late_touchdown_rate, until contact or late_touchdown_max_depth.
@@ -46,11 +49,13 @@ class PlanSwings:
 class SwingTracker:
     """Per-leg memory of the swing being followed (to notice early and late touchdowns)."""
 
-    def __init__(self, early_phase: float, late_rate: float, late_max_depth: float, use_contacts: bool):
+    def __init__(self, early_phase: float, late_rate: float, late_max_depth: float, use_contacts: bool,
+                 contact_ticks: int = 1):
         self.early_phase = early_phase
         self.late_rate = late_rate
         self.late_max_depth = late_max_depth
         self.use_contacts = use_contacts
+        self.contact_ticks = int(contact_ticks)   # consecutive contact flags that make a touchdown
         self.reset()
 
     def reset(self):
@@ -61,9 +66,13 @@ class SwingTracker:
         self.apex = 0.0
         self.landed = True
         self._prev = None
+        self._contact_run = 0          # consecutive states with the contact flag set, up to now
 
     def phase(self, swings: PlanSwings, leg: int, t: float, in_contact: bool) -> int:
-        """STANCE, SWING or LATE for this leg at time t under the plan's swings."""
+        """STANCE, SWING or LATE for this leg at time t under the plan's swings. Called once per
+        state: in_contact is that state's flag (counted towards contact_ticks)."""
+        self._contact_run = self._contact_run + 1 if in_contact else 0
+        in_contact = self._contact_run >= self.contact_ticks
         lo = swings.liftoff_time[leg]
         td = swings.touchdown_time[leg]
         if lo <= t < td:

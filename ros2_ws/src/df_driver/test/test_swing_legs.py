@@ -151,17 +151,44 @@ def test_early_touchdown_ends_the_swing(model):
     plan.t0 = t
     ctrl.step(robot_state(model, t, contact=(True, True, True, False)), plan, weight_forces(model, t, (1, 2)))
     assert ctrl.status.swing_legs == (0, 3)
-    # contact late in the swing, before the schedule: FL is in stance from now on
+    # contact late in the swing, before the schedule, held touchdown_contact_ticks states: FL is in
+    # stance from the last of them on
     t = t0 + 0.8 * (td - t0)
-    plan.t0 = t
-    state = robot_state(model, t, contact=(True, True, True, False))
-    cmd = ctrl.step(state, plan, weight_forces(model, t, (1, 2)))
+    n = ctrl.params.touchdown_contact_ticks
+    assert n == 3
+    plan.t0 = t - TICK
+    ctrl.step(robot_state(model, t - TICK, contact=(False, True, True, False)), plan,
+              weight_forces(model, t - TICK, (1, 2)))                  # the flag down just before
+    for k in range(n):
+        plan.t0 = t
+        state = robot_state(model, t, contact=(True, True, True, False))
+        cmd = ctrl.step(state, plan, weight_forces(model, t, (1, 2)))
+        assert ctrl.status.swing_legs == ((3,) if k == n - 1 else (0, 3))
+        if k < n - 1:
+            t += TICK
     assert ctrl.status.swing_legs == (3,)
     np.testing.assert_allclose(cmd.position[0:3], state.joint_positions[0:3])
     np.testing.assert_allclose(cmd.kp[0:3], ctrl.params.stance_kp)
     t += TICK
     ctrl.step(robot_state(model, t, contact=(False, True, True, False)), plan, weight_forces(model, t, (1, 2)))
     assert ctrl.status.swing_legs == (3,), "a landed leg stays in stance until its next swing"
+
+
+def test_a_flickering_contact_flag_does_not_end_a_swing(model):
+    """A foot sensor's flag that flips for one or two states (df_sim flips each with probability
+    0.01 per state) late in a swing is no touchdown: the foot keeps following its swing curve, and
+    flips that far apart never add up to one."""
+    ctrl, t0 = walking_controller(model)
+    state = robot_state(model, t0, contact=(False, True, True, False))
+    plan = trot_plan(t0, foot_positions_world(model, state), swing_legs=(0, 3))
+    td = plan.touchdown_time[0]
+    t = t0 + 0.6 * (td - t0)
+    pattern = (True, False, True, True, False, False, True, False)     # FL's flag, state by state
+    for flag in pattern:
+        plan.t0 = t
+        ctrl.step(robot_state(model, t, contact=(flag, True, True, False)), plan, weight_forces(model, t, (1, 2)))
+        assert ctrl.status.swing_legs == (0, 3)
+        t += TICK
 
 
 def test_late_touchdown_keeps_reaching_down(model):
@@ -188,10 +215,11 @@ def test_late_touchdown_keeps_reaching_down(model):
         assert depth == pytest.approx(p.late_touchdown_rate * extra, abs=1e-6)
         np.testing.assert_allclose(target[:2], plan.foothold[0][:2], atol=1e-6)
         assert cmd.kp[1] > 10 * p.stance_kp[1]        # still tracked with swing gains
-    # contact: stance
-    t += TICK
-    plan.t0 = forces.t = t
-    ctrl.step(robot_state(model, t, contact=(True, True, True, True)), plan, forces)
+    # contact (held touchdown_contact_ticks states): stance
+    for _ in range(p.touchdown_contact_ticks):
+        t += TICK
+        plan.t0 = forces.t = t
+        ctrl.step(robot_state(model, t, contact=(True, True, True, True)), plan, forces)
     assert ctrl.status.swing_legs == ()
     # a foot that never finds ground stops reaching at the configured depth
     ctrl2, t0 = walking_controller(model)
