@@ -88,6 +88,14 @@ class CentroidalMpc:
         if self.observer is not None:
             self.observer.reset()
 
+    def forces_not_applied(self):
+        """The driver's commands did not apply this MPC's forces (stand-up, damping, no fresh
+        forces): the wrench observer restarts (WrenchObserver.forces_not_applied). `solve` calls it
+        itself for a state whose `mpc_forces_applied` is false (df_msgs/RobotState: the driver says
+        so in every /robot_state, on every path)."""
+        if self.observer is not None:
+            self.observer.forces_not_applied()
+
     # --- input checks ---------------------------------------------------------------------------
 
     def check_inputs(self, state: RobotState, plan: Plan):
@@ -171,6 +179,9 @@ class CentroidalMpc:
         lin = self.linearize(state, plan)
         offsets = None
         if self.observer is not None:
+            if not state.mpc_forces_applied:
+                # the driver's commands since the last state did not apply this MPC's forces
+                self.observer.forces_not_applied()
             self.observer.update(state.t, lin.x0)
             offsets = self.observer.offsets(lin.yaw, self.dt)
         x0 = lin.x0
