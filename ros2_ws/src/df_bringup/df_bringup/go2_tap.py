@@ -18,7 +18,7 @@ import numpy as np
 from df_common import msg_conversions as conv
 from df_common.rotations import quat_to_matrix
 from df_common.types import RobotState
-from df_common.validation import check_number
+from df_common.validation import check_bool, check_number
 from df_go2.dds import DdsParameters
 
 TAP_TOPICS = ("/joint_states", "/imu/data", "/foot_contacts", "/leg_command")
@@ -35,8 +35,7 @@ class Go2TapParameters:
 
     def __post_init__(self):
         for name in ("enabled", "use_foot_force_est"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"go2_tap.{name} must be true or false, got {getattr(self, name)!r}")
+            check_bool(f"go2_tap.{name}", getattr(self, name))
         if not isinstance(self.dds, DdsParameters):
             raise ValueError(f"go2_tap.dds must be DdsParameters, got {type(self.dds).__name__}")
         check_number("go2_tap.contact_force_threshold", self.contact_force_threshold, 0.0, 10000.0)

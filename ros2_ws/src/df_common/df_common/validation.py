@@ -45,6 +45,12 @@ def check_field_ranges(obj) -> tuple:
     return tuple(names)
 
 
+def check_bool(name, value):
+    """Raise ValueError unless value is a bool (a YAML true/false, not 1 or "yes")."""
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+
+
 def check_integer(name, value, lo, hi):
     """Raise ValueError unless value is an int (not a bool, not a float such as 2.0) within [lo, hi]."""
     if isinstance(value, bool) or not isinstance(value, int):

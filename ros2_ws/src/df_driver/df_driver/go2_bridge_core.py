@@ -30,7 +30,7 @@ import numpy as np
 from df_common.conventions import NUM_JOINTS
 from df_common.rotations import is_rotation_quaternion
 from df_common.types import MODE_STAND_UP, LegCommand
-from df_common.validation import all_finite, check_number
+from df_common.validation import all_finite, check_bool, check_number
 from df_go2 import motor_order
 from df_go2.codec import DecodeError, low_state_codec
 from df_go2.crc import SampleCrc
@@ -86,8 +86,7 @@ class BridgeParameters:
         check_number("contact_force_threshold", self.contact_force_threshold, 0.0, 10000.0)
         check_number("foot_force_scale", self.foot_force_scale, 0.0, 100.0)
         for name in ("watchdog_latch", "use_foot_force_est", "check_lowstate_crc"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+            check_bool(name, getattr(self, name))
 
 
 @dataclass(frozen=True)

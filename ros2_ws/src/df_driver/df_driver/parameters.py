@@ -8,7 +8,7 @@ and SRDF through Pinocchio. Joint gains given as [hip, thigh, calf] apply to all
 import math
 from dataclasses import dataclass, field, fields
 
-from df_common.validation import check_field_ranges, check_integer, check_number, ranged
+from df_common.validation import check_bool, check_field_ranges, check_integer, check_number, ranged
 
 
 START_MODES = ("passive", "damping", "stand_up", "sit_down")
@@ -81,8 +81,7 @@ class DriverParameters:
         check_integer("touchdown_contact_ticks", self.touchdown_contact_ticks, 1, 50)
         for name in ("auto_walk", "stand_weight_feedforward", "stance_nonlinear_effects",
                      "swing_inertial_feedforward", "use_foot_contacts"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+            check_bool(name, getattr(self, name))
         for name in ("stand_kp", "stand_kd", "stance_kp", "stance_kd"):
             v = getattr(self, name)
             if not isinstance(v, (list, tuple)) or len(v) != 3:
@@ -122,8 +121,7 @@ class DriverNodeParameters:
                              "Go2 on the same link (interface unitree_dds; synchronous true for lockstep)")
         check_integer("realtime_priority", self.realtime_priority, 0, 99)
         check_integer("start_subscribers", self.start_subscribers, 0, 100)
-        if not isinstance(self.synchronous, bool):
-            raise ValueError(f"synchronous must be true or false, got {self.synchronous!r}")
+        check_bool("synchronous", self.synchronous)
         check_number("odom_max_age", self.odom_max_age, 0.0, 1.0, lo_open=True)
         check_number("control_dt", self.control_dt, 0.0005, 0.02)
         for name, lo, hi in (("mpc_every", 1, 100), ("latency_ticks", 0, 100)):

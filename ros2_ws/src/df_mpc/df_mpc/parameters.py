@@ -6,7 +6,7 @@ Defaults are mirrored in config/df_mpc.yaml (key `mpc_node`); docs/mpc.md says w
 from dataclasses import dataclass
 
 from df_common.conventions import BODY_STATE_FIELDS
-from df_common.validation import check_integer, check_number
+from df_common.validation import check_bool, check_integer, check_number
 
 # BODY_STATE_FIELDS order (roll pitch yaw x y z wx wy wz vx vy vz): docs/conventions.md's prototype weights with
 # roll 3.27 and y 72.3 from the push tuning (df_push_tuning tune, docs/results/README.md; were 0.25 and 20).
@@ -65,12 +65,9 @@ class MpcParameters:
         check_integer("osqp_max_iter", self.osqp_max_iter, 1, 1_000_000)
         check_integer("osqp_check_termination", self.osqp_check_termination, 1, 1000)
         check_integer("osqp_scaling", self.osqp_scaling, 0, 100)
-        if not isinstance(self.osqp_polishing, bool):
-            raise ValueError(f"osqp_polishing must be true or false, got {self.osqp_polishing!r}")
-        if not isinstance(self.accept_inaccurate, bool):
-            raise ValueError(f"accept_inaccurate must be true or false, got {self.accept_inaccurate!r}")
-        if not isinstance(self.disturbance_observer, bool):
-            raise ValueError(f"disturbance_observer must be true or false, got {self.disturbance_observer!r}")
+        check_bool("osqp_polishing", self.osqp_polishing)
+        check_bool("accept_inaccurate", self.accept_inaccurate)
+        check_bool("disturbance_observer", self.disturbance_observer)
         check_number("disturbance_time_constant", self.disturbance_time_constant, 0.0, 10.0)
         check_number("disturbance_max_force", self.disturbance_max_force, 0.0, 1000.0)
         check_number("disturbance_max_torque", self.disturbance_max_torque, 0.0, 100.0)
@@ -98,8 +95,7 @@ class MpcNodeParameters:
         if period > 0.01 + 1e-12:
             raise ValueError(f"control_dt * mpc_every = {period:.4f} s: the MPC must run at 100 Hz or faster "
                              "(docs/conventions.md: 50 Hz grew a lateral force oscillation)")
-        if not isinstance(self.match_stamps, bool):
-            raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
+        check_bool("match_stamps", self.match_stamps)
         check_number("max_state_age", self.max_state_age, 0.0, 1.0, lo_open=True)
         check_number("max_plan_age", self.max_plan_age, 0.0, 1.0, lo_open=True)
         check_number("diagnostics_period", self.diagnostics_period, 0.0, 60.0, lo_open=True)

@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass, fields
 
 from df_common.gait import GAIT_PRESETS, STAND, GaitError, make_any_gait
-from df_common.validation import check_field_ranges, check_integer, check_number, ranged
+from df_common.validation import check_bool, check_field_ranges, check_integer, check_number, ranged
 
 GAIT_NAMES = (STAND,) + tuple(sorted(GAIT_PRESETS))
 
@@ -68,8 +68,7 @@ class PlannerParameters:
             make_any_gait(self.gait, self.duty_factor, self.swing_time)
         except GaitError as e:
             raise ValueError(f"duty_factor/swing_time: {e}") from e
-        if not isinstance(self.stand_when_idle, bool):
-            raise ValueError(f"stand_when_idle must be true or false, got {self.stand_when_idle!r}")
+        check_bool("stand_when_idle", self.stand_when_idle)
         check_field_ranges(self)
         self.horizon = int(self.horizon)
 
@@ -96,8 +95,7 @@ class NodeParameters:
         if self.plan_rate < 50.0:
             raise ValueError(f"control_dt * mpc_every = {self.control_dt * self.mpc_every:.4f} s plans at "
                              f"{self.plan_rate:.1f} Hz: must be >= 50 Hz (docs/conventions.md)")
-        if not isinstance(self.match_stamps, bool):
-            raise ValueError(f"match_stamps must be true or false, got {self.match_stamps!r}")
+        check_bool("match_stamps", self.match_stamps)
         check_number("cmd_vel_timeout", self.cmd_vel_timeout, 0.0, 10.0, lo_open=True)
         check_number("diagnostics_period", self.diagnostics_period, 0.05, 60.0)
         if not isinstance(self.frame_id, str) or not self.frame_id:

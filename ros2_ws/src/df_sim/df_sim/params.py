@@ -6,7 +6,7 @@ here: they come from the URDF and SRDF."""
 import math
 from dataclasses import dataclass, field, fields
 
-from df_common.validation import check_integer, check_number
+from df_common.validation import check_bool, check_integer, check_number
 from df_go2.dds import DdsParameters
 
 INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4")
@@ -56,8 +56,7 @@ class VariationParameters:
     payload_com_z: float = 0.01             # [m]
 
     def __post_init__(self):
-        if not isinstance(self.enabled, bool):
-            raise ValueError(f"variation.enabled must be true or false, got {self.enabled!r}")
+        check_bool("variation.enabled", self.enabled)
         for name, hi in (("start_lateral", 0.2), ("start_yaw", 0.5), ("gyro_noise", 10.0), ("gyro_bias", 10.0),
                          ("accel_noise", 50.0), ("accel_bias", 50.0), ("joint_position_noise", 1.0),
                          ("joint_position_bias", 1.0), ("joint_velocity_noise", 50.0), ("foot_force_noise", 500.0),
@@ -146,8 +145,7 @@ class SimParameters:
         check_number("contact_force_threshold", self.contact_force_threshold, 0.0, 100.0)
         check_number("lateral_offset", self.lateral_offset, -1.0, 1.0)
         check_number("yaw_offset", self.yaw_offset, -math.pi, math.pi)
-        if not isinstance(self.motor_limits, bool):
-            raise ValueError(f"motor_limits must be true or false, got {self.motor_limits!r}")
+        check_bool("motor_limits", self.motor_limits)
         if not isinstance(self.variation, VariationParameters):
             raise ValueError(f"variation must be VariationParameters, got {type(self.variation).__name__}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2 ** 32:
@@ -226,8 +224,7 @@ class SimNodeParameters:
         check_number("odom_rate", self.odom_rate, 1.0, 1000.0)
         check_number("clock_rate", self.clock_rate, 1.0, 1000.0)
         check_number("realtime_factor", self.realtime_factor, 0.05, 10.0)
-        if not isinstance(self.publish_clock, bool):
-            raise ValueError(f"publish_clock must be true or false, got {self.publish_clock!r}")
+        check_bool("publish_clock", self.publish_clock)
         if self.interface == "unitree_dds" and self.realtime_factor != 1.0 and not self.publish_clock:
             raise ValueError(f"realtime_factor {self.realtime_factor:g} with interface unitree_dds needs "
                              "publish_clock true: a stack on the wall clock would see the robot in slow motion")
