@@ -68,9 +68,13 @@ driver_node:
     state_estimator:
       # --- orientation: gyro integrated, roll/pitch pulled to the IMU's, yaw from the gyro alone
       tilt_correction_time: 1.0       # [s] time constant of the roll/pitch correction
-      gyro_bias_time: 0.5             # [s] gyro bias: mean of the still samples, then a low-pass this slow
+      tilt_bias_time: 2.0             # [s] roll/pitch rate biases: that correction integrated (Mahony)
+      # yaw-rate bias: a scalar Kalman filter on the still samples (zero angular-rate update)
+      initial_gyro_bias_std: 0.01     # [rad/s] before the first still sample
+      gyro_noise: 0.004               # [rad/s] white noise of one 2 ms gyro sample (docs/driver.md, sensor levels)
+      gyro_bias_noise: 1.0e-4         # [rad/s/sqrt(s)] random walk of the bias
       max_gyro_bias: 0.1              # [rad/s] learnt bias clamped to this per axis
-      still_gyro_rate: 0.05           # [rad/s] still: |gyro - bias| below this on every axis ...
+      still_gyro_rate: 0.05           # [rad/s] still (reported): |gyro - bias| below this on every axis ...
       still_joint_speed: 0.3          # [rad/s] ... RMS joint speed below this, four feet loaded
       # --- Kalman filter: x = [p, v, accelerometer bias, four foot centres] per axis
       acceleration_noise: 0.5         # [m/s^2/sqrt(Hz)] process noise of the base velocity

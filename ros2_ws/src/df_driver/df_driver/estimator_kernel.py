@@ -114,7 +114,7 @@ S_T = 0                # time of the last update (nan: none yet)
 S_INITIALISED = 1      # 1 once foot anchors and ground height are set
 S_HEIGHT_FROM_LEGS = 2 # 1: the base height comes from the first update's loaded feet
 S_HAVE_Q = 3           # 1 once the orientation is set (reset's or the first IMU reading)
-S_STILL_SAMPLES = 4    # still samples averaged into the gyro bias so far
+S_YAW_BIAS_VAR = 4     # variance of the gyro's yaw-rate (body z) bias [(rad/s)^2]
 S_GROUND = 5           # foot-centre height of a stance foot (ground + foot radius)
 S_NIS = 6              # low-passed mean normalised velocity innovation
 S_FLIGHT_SINCE = 7     # since when no foot is trusted (nan: one is)
@@ -123,7 +123,8 @@ S_ENC_SINCE = 9
 S_HAVE_LAST = 10       # 1 once last_imu / last_enc hold a reading
 S_SLIP_ANY = 11        # 1 while `slipping` has a foot set
 S_DT = 12              # the (capped) dt of the last tick
-S_STILL = 13           # 1: standing still at the last integrated tick (gyro bias learnt)
+S_STILL = 13           # 1: standing still at the last integrated tick
+S_YAW_BIAS_SAMPLES = 14  # still samples fused into the yaw-rate bias since reset
 
 # what `tick` returns
 NOMINAL = 0            # integrated, nothing to report
@@ -138,7 +139,7 @@ O_FORCE_NAN = 3        # 1: a foot force was not finite (taken as 0)
 O_REPEAT = 4           # 1: the stamp did not advance, nothing integrated
 O_GAP = 5              # the uncapped dt when it exceeded max_tick_gap (else -1)
 O_LATE = 6             # bit i: leg i's force contact has disagreed with the plan for too long
-O_STILL = 7            # 1: standing still this tick (gyro bias learnt)
+O_STILL = 7            # 1: standing still this tick
 O_ANY_TRUSTED = 8      # 1: a foot is trusted (> 0.5) after the slip gate
 O_VEL_STD = 9          # sqrt of the larger velocity variance of the two axis groups
 O_POS_STD = 10
@@ -147,10 +148,11 @@ O_FLIGHT = 12          # seconds without a trusted foot, when past max_flight_ti
 O_YAW = 13             # yaw of the orientation estimate
 
 # constants (the `constants` array)
-(K_TILT_TIME, K_BIAS_TIME, K_MAX_BIAS, K_STILL_GYRO, K_STILL_JOINT, K_ACC_NOISE, K_POS_NOISE, K_STANCE_NOISE,
+(K_TILT_TIME, K_GYRO_VAR, K_MAX_BIAS, K_STILL_GYRO, K_STILL_JOINT, K_ACC_NOISE, K_POS_NOISE, K_STANCE_NOISE,
  K_SWING_NOISE, K_R_POS, K_R_VEL, K_HEIGHT_INV_R, K_FOOT_RADIUS, K_BIAS_NOISE, K_FORCE_LOW, K_FORCE_HIGH,
  K_RAMP, K_UNSCHEDULED, K_SLIP_GATE, K_FROZEN_TIME, K_DIV_TIME, K_MISMATCH_TIME, K_MAX_GAP, K_MAX_FLIGHT,
- K_MAX_VEL_STD, K_MAX_POS_STD, K_DIV_NIS, K_GX, K_GY, K_GZ, K_LEGS) = range(31)
+ K_MAX_VEL_STD, K_MAX_POS_STD, K_DIV_NIS, K_GX, K_GY, K_GZ, K_GYRO_BIAS_NOISE, K_TILT_BIAS_TIME,
+ K_LEGS) = range(33)
 _LEG_STRIDE = 12             # per leg: b, t, c, f (LegGeometry's offsets)
 
 
@@ -167,7 +169,8 @@ def constants(params, legs, gravity) -> np.ndarray:
     """The tick's constants from StateEstimatorParameters, the four LegKinematics and the gravity."""
     p = params
     k = np.zeros(K_LEGS + _LEG_STRIDE * NUM_LEGS)
-    k[K_TILT_TIME], k[K_BIAS_TIME], k[K_MAX_BIAS] = p.tilt_correction_time, p.gyro_bias_time, p.max_gyro_bias
+    k[K_TILT_TIME], k[K_GYRO_VAR], k[K_MAX_BIAS] = p.tilt_correction_time, p.gyro_noise ** 2, p.max_gyro_bias
+    k[K_GYRO_BIAS_NOISE], k[K_TILT_BIAS_TIME] = p.gyro_bias_noise, p.tilt_bias_time
     k[K_STILL_GYRO], k[K_STILL_JOINT] = p.still_gyro_rate, p.still_joint_speed
     k[K_ACC_NOISE], k[K_POS_NOISE] = p.acceleration_noise, p.position_noise
     k[K_STANCE_NOISE], k[K_SWING_NOISE] = p.stance_foot_noise, p.swing_foot_noise
@@ -262,30 +265,44 @@ def _orientation(dt, k, imu_q, gyro, dq, trust_min, quat, bias, s):
         s[S_HAVE_Q] = 1.0
     gx, gy, gz = gyro[0], gyro[1], gyro[2]
     bx, by, bz = bias[0], bias[1], bias[2]
-    # standing still (four feet loaded, body and joints at rest): learn the gyro bias
+    # standing still (four feet loaded, body and joints at rest): a zero angular-rate update of yaw.
+    # The body does not turn about the vertical, so the gyro's z reading is its bias plus white
+    # noise (a scalar Kalman filter: the bias a random walk, the reading's noise gyro_noise), and
+    # yaw is held rather than integrated. Roll and pitch rate biases are the tilt correction's
+    # integral below (a robot settling on its feet pitches while "still"; gravity sees that).
     dq2 = 0.0
     for j in range(NUM_JOINTS):
         dq2 += dq[j] * dq[j]
     still = (trust_min > 0.5 and max(abs(gx - bx), abs(gy - by), abs(gz - bz)) < k[K_STILL_GYRO]
              and dq2 < NUM_JOINTS * k[K_STILL_JOINT] ** 2)
     if still and dt > 0.0:
-        # the mean of the still samples so far, then a low-pass over gyro_bias_time
-        s[S_STILL_SAMPLES] += 1.0
-        g, m = max(dt / k[K_BIAS_TIME], 1.0 / s[S_STILL_SAMPLES]), k[K_MAX_BIAS]
-        bx = min(max(bx + g * (gx - bx), -m), m)
-        by = min(max(by + g * (gy - by), -m), m)
-        bz = min(max(bz + g * (gz - bz), -m), m)
-        bias[0], bias[1], bias[2] = bx, by, bz
-    wx, wy, wz = gx - bx, gy - by, gz - bz
+        var = s[S_YAW_BIAS_VAR] + k[K_GYRO_BIAS_NOISE] ** 2 * dt
+        gain = var / (var + k[K_GYRO_VAR])
+        m = k[K_MAX_BIAS]
+        bz = min(max(bz + gain * (gz - bz), -m), m)
+        bias[2] = bz
+        s[S_YAW_BIAS_VAR] = (1.0 - gain) * var
+        s[S_YAW_BIAS_SAMPLES] += 1.0
+    elif dt > 0.0:
+        s[S_YAW_BIAS_VAR] += k[K_GYRO_BIAS_NOISE] ** 2 * dt
+    wx, wy, wz = gx - bx, gy - by, (0.0 if still else gz - bz)
     x, y, z, w = quat[0], quat[1], quat[2], quat[3]
     if dt > 0.0:
         # tilt correction: world z seen in the body, measured (IMU) vs estimated
         mx, my, mz = 2 * (ix * iz - iy * iw), 2 * (iy * iz + ix * iw), 1 - 2 * (ix * ix + iy * iy)
         ex, ey, ez = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
         c = 1.0 / k[K_TILT_TIME]
-        ax = (wx + c * (my * ez - mz * ey)) * dt
-        ay = (wy + c * (mz * ex - mx * ez)) * dt
-        az = (wz + c * (mx * ey - my * ex)) * dt
+        tx, ty, tz = my * ez - mz * ey, mz * ex - mx * ez, mx * ey - my * ex
+        ax = (wx + c * tx) * dt
+        ay = (wy + c * ty) * dt
+        az = (wz + c * tz) * dt
+        # the roll and pitch rate biases: the tilt correction's integral (Mahony's filter; the
+        # correction is perpendicular to the vertical, so yaw's bias is left to the stance windows)
+        g, m = c * dt / k[K_TILT_BIAS_TIME], k[K_MAX_BIAS]
+        bias[0] = min(max(bias[0] - g * tx, -m), m)
+        bias[1] = min(max(bias[1] - g * ty, -m), m)
+        if not still:
+            bias[2] = min(max(bias[2] - g * tz, -m), m)
         angle = math.sqrt(ax * ax + ay * ay + az * az)
         if angle > 1e-12:
             h = math.sin(0.5 * angle) / angle

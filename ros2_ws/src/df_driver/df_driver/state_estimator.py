@@ -55,6 +55,7 @@ from df_driver import estimator_kernel as kernel
 # group 1: z (with the foot-height rows). Per group 12 measurement rows: f_i - p (4), v (4), f_i (4).
 # The arithmetic of a tick is compiled: df_driver.estimator_kernel.
 _F = kernel.F                # first foot column: p, v, b (accelerometer bias), f_1..4
+_KNOWN_BIAS_VARIANCE = 1e-12  # [(rad/s)^2] of a gyro bias given to reset (known; still a random walk)
 
 
 @dataclass
@@ -63,9 +64,12 @@ class StateEstimatorParameters:
 
     # --- orientation ----------------------------------------------------------------------------
     tilt_correction_time: float = 1.0       # [s] roll/pitch pulled towards the IMU's orientation
-    gyro_bias_time: float = 0.5             # [s] gyro bias: mean of the still samples, then a low-pass this slow
+    tilt_bias_time: float = 2.0             # [s] roll/pitch rate biases: the tilt correction integrated over this
+    initial_gyro_bias_std: float = 0.01     # [rad/s] yaw-rate bias before the first still sample
+    gyro_noise: float = 0.004               # [rad/s] white noise of one gyro sample (2 ms)
+    gyro_bias_noise: float = 1e-4           # [rad/s/sqrt(s)] random walk of the gyro bias
     max_gyro_bias: float = 0.1              # [rad/s] the learnt bias is clamped to this per axis
-    still_gyro_rate: float = 0.05           # [rad/s] "still": |gyro - bias| below this ...
+    still_gyro_rate: float = 0.05           # [rad/s] "still" (reported): |gyro - bias| below this ...
     still_joint_speed: float = 0.3          # [rad/s] ... and the RMS joint speed below this, four feet loaded
     # --- Kalman filter ----------------------------------------------------------------------------
     acceleration_noise: float = 0.5         # [m/s^2/sqrt(Hz)] process noise of the base velocity
@@ -103,7 +107,9 @@ class StateEstimatorParameters:
         if not isinstance(self.use_foot_height, bool):
             raise ValueError(f"use_foot_height must be true or false, got {self.use_foot_height!r}")
         ranges = {
-            "tilt_correction_time": (0.01, 1000.0), "gyro_bias_time": (0.01, 100.0),
+            "tilt_correction_time": (0.01, 1000.0), "tilt_bias_time": (0.01, 1e4),
+            "initial_gyro_bias_std": (1e-6, 1.0),
+            "gyro_noise": (1e-6, 1.0), "gyro_bias_noise": (0.0, 1.0),
             "max_gyro_bias": (0.0, 1.0), "still_gyro_rate": (0.0, 1.0), "still_joint_speed": (0.0, 10.0),
             "acceleration_noise": (1e-4, 100.0), "position_noise": (1e-6, 1.0),
             "stance_foot_noise": (1e-6, 1.0), "swing_foot_noise": (1e-3, 1000.0),
@@ -118,7 +124,7 @@ class StateEstimatorParameters:
             "divergence_time": (0.002, 100.0), "max_flight_time": (0.0, 100.0),
             "contact_mismatch_time": (0.0, 100.0), "max_tick_gap": (0.001, 10.0),
         }
-        open_low = {"tilt_correction_time", "gyro_bias_time", "max_velocity_std", "max_position_std",
+        open_low = {"tilt_correction_time", "tilt_bias_time", "max_velocity_std", "max_position_std",
                     "max_flight_time", "contact_mismatch_time"}
         for name, (lo, hi) in ranges.items():
             check_number(name, getattr(self, name), lo, hi, lo_open=name in open_low)
@@ -165,6 +171,7 @@ class StateEstimator:
         self._trust, self._slipping, self._s, self._o = v["trust"], v["slipping"], v["s"], v["out"]
         self._omega_world, self._forces = v["omega_world"], v["forces"]
         self._onset, self._mismatch, self._state = v["onset"], v["mismatch"], v["state"]
+        self._s[kernel.S_YAW_BIAS_VAR] = self.params.initial_gyro_bias_std ** 2
         self._contact = np.zeros(NUM_LEGS, dtype=bool)
         self._no_plan = np.zeros(NUM_LEGS)
         self._tick = kernel.tick
@@ -220,7 +227,7 @@ class StateEstimator:
         if quaternion is not None and not np.linalg.norm(quaternion) > 0.5:
             raise ValueError(f"reset: quaternion must be a unit quaternion (x y z w), got {quaternion!r}")
         s, X, P = self._s, self._X, self._P
-        bias, still_samples = self._bias.copy(), s[kernel.S_STILL_SAMPLES]
+        bias, bias_var = self._bias.copy(), s[kernel.S_YAW_BIAS_VAR]
         self._buf[:] = 0.0
         s[kernel.S_T] = math.nan if t is None else float(t)
         s[kernel.S_HEIGHT_FROM_LEGS] = 1.0 if position is None else 0.0
@@ -239,12 +246,12 @@ class StateEstimator:
             q = np.asarray(quaternion, dtype=float)
             self._quat[:] = q / np.linalg.norm(q)
             s[kernel.S_HAVE_Q] = 1.0
-        if gyro_bias is not None:
+        if gyro_bias is not None:                                          # a known bias
             self._bias[:] = gyro_bias
-            s[kernel.S_STILL_SAMPLES] = int(p.gyro_bias_time / 0.002)      # a known bias: low-pass only
+            s[kernel.S_YAW_BIAS_VAR] = _KNOWN_BIAS_VARIANCE
         else:                                                              # keep the learnt one
             self._bias[:] = bias
-            s[kernel.S_STILL_SAMPLES] = still_samples
+            s[kernel.S_YAW_BIAS_VAR] = bias_var
         for i in (kernel.S_FLIGHT_SINCE, kernel.S_IMU_SINCE, kernel.S_ENC_SINCE):
             s[i] = math.nan
         self._onset[:] = math.nan
@@ -270,9 +277,13 @@ class StateEstimator:
         return self._bias.copy()
 
     @property
+    def yaw_rate_bias_std(self) -> float:
+        """The standard deviation of the learnt yaw-rate (body z) gyro bias [rad/s]."""
+        return math.sqrt(self._s[kernel.S_YAW_BIAS_VAR])
+
+    @property
     def still(self) -> bool:
-        """Standing still at the last update (four feet loaded, body and joints at rest): the gyro
-        bias was learnt."""
+        """Standing still at the last update (four feet loaded, body and joints at rest)."""
         return bool(self._s[kernel.S_STILL])
 
     @property
