@@ -64,6 +64,37 @@ def test_standing_still_with_noisy_sensors_does_not_drift(model):
     assert est.status.level == OK, est.status
 
 
+def test_standing_still_holds_yaw_while_the_yaw_rate_bias_is_learnt(model):
+    """A zero angular-rate update: standing still with a 0.005 rad/s yaw-rate bias (0.29 deg/s,
+    2.9 deg over the 10 s if integrated) and the gyro's white noise, yaw is held, not integrated, and
+    the bias is the still samples' Kalman estimate: within 1e-4 rad/s of the truth, its standard
+    deviation the scalar filter's steady state sqrt(sqrt(q^2 dt * r)) (q = gyro_bias_noise,
+    r = gyro_noise^2: 1.34e-4 rad/s) within 20 %."""
+    noise = dict(GO2_NOISE, gyro_bias=(0.0, 0.0, 0.005), tilt_std=0.0)
+    scenario = SyntheticGo2(model, gait="stand", **noise)
+    est, out, truth, _ = _run(model, scenario, 10.0)
+    p = est.params
+    assert est.still
+    assert abs(_yaw_deg(out.quaternion)) < 0.05
+    assert abs(est.gyro_bias[2] - 0.005) < 1e-4
+    steady = math.sqrt(math.sqrt(p.gyro_bias_noise ** 2 * DT * p.gyro_noise ** 2))
+    assert abs(est.yaw_rate_bias_std - steady) < 0.2 * steady
+
+
+def test_roll_and_pitch_rate_biases_are_learnt_by_the_tilt_integral_while_trotting(model):
+    """Roll and pitch rate biases of 0.01 rad/s (twice the trial variation's sigma): the tilt
+    correction's integral learns them within 5e-4 rad/s over 1 s of standing and 9 s of trot, and
+    roll and pitch end within 0.1 deg of the truth (level): without the integral the steady error
+    would be the bias times tilt_correction_time, 0.57 deg."""
+    noise = dict(GO2_NOISE, gyro_bias=(0.01, -0.01, 0.0))
+    scenario = SyntheticGo2(model, velocity=(0.4, 0.0, 0.0), gait="trot", walk_start=1.0, seed=2, **noise)
+    est, out, truth, _ = _run(model, scenario, 10.0)
+    assert np.abs(est.gyro_bias[0:2] - (0.01, -0.01)).max() < 5e-4
+    roll, pitch, _ = quat_to_rpy(out.quaternion)
+    assert max(abs(math.degrees(roll)), abs(math.degrees(pitch))) < 0.1
+    assert est.status.level == OK, est.status
+
+
 def test_constant_velocity_trot_on_flat_ground_exact_sensors(model):
     """Exact sensors: leg kinematics and the IMU agree, so the estimate is the truth to the
     central-difference error of the joint velocities."""
