@@ -7,8 +7,10 @@
 
 - Orientation: the bias-corrected body gyro integrated as a quaternion; roll and pitch are pulled
   towards the IMU's own (gravity-referenced) orientation with time constant `tilt_correction_time`
-  (a complementary filter); yaw is the gyro's alone (nothing onboard observes it). The gyro bias is
-  learnt while the robot stands still (four feet loaded, joints and body at rest).
+  (a complementary filter); yaw is the gyro's alone (nothing onboard observes it). Gyro bias: roll
+  and pitch rates by the tilt correction's integral over `tilt_bias_time` (Mahony); the yaw rate
+  while the robot stands still (four feet loaded, joints and body at rest) by a scalar Kalman
+  filter on the gyro's z reading, yaw held meanwhile (a zero angular-rate update).
 - Base position and velocity: a linear Kalman filter in the world frame (the MIT Cheetah /
   legged_control structure, written here from the equations): state x = [p, v, b, f_FL, f_FR, f_RL,
   f_RR] (21: base position, base velocity, accelerometer bias in the world frame, foot-sphere
