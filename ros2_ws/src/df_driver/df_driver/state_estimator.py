@@ -46,7 +46,7 @@ from df_common.conventions import NUM_JOINTS, NUM_LEGS, LEG_NAMES
 from df_common.go2_kinematics import go2_leg_kinematics
 from df_common.rotations import unit_quat_to_matrix_floats
 from df_common.types import ERROR, OK, WARN, RobotState
-from df_common.validation import check_number
+from df_common.validation import check_bool, check_number
 
 from df_driver import estimator_kernel as kernel
 
@@ -106,8 +106,7 @@ class StateEstimatorParameters:
         self.validate()
 
     def validate(self):
-        if not isinstance(self.use_foot_height, bool):
-            raise ValueError(f"use_foot_height must be true or false, got {self.use_foot_height!r}")
+        check_bool("use_foot_height", self.use_foot_height)
         ranges = {
             "tilt_correction_time": (0.01, 1000.0), "tilt_bias_time": (0.01, 1e4),
             "initial_gyro_bias_std": (1e-6, 1.0),
