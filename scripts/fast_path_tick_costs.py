@@ -44,7 +44,7 @@ def main():
                             ("mpc.solve", trial.mpc, "solve"),
                             ("driver.step", trial.driver, "step"),
                             # the Go2 link's frames (the fast path runs the nodes' robot link and simulated Go2)
-                            ("go2.publish_state (LowState out)", trial.go2, "publish_state"),
+                            ("go2.publish_reading (LowState out)", trial.go2, "publish_reading"),
                             ("go2.poll_answer (LowCmd in)", trial.go2, "poll_answer"),
                             ("bridge.on_low_state (LowState read)", trial.link.bridge, "on_low_state"),
                             ("bridge.step (gating, LowCmd built)", trial.link.bridge, "step")):
