@@ -1,6 +1,6 @@
 """The robot state the stack uses, from the robot's sensors and (optionally) motion capture: the
-one home of that computation for every path (the Go2 link, the lockstep `link: ros` path and the
-fast path of df_bringup), ROS-free.
+one home of that computation for every path (the robot link, on the robot and in lockstep trials,
+and df_bringup's fast path, which runs the same link), ROS-free.
 
     source = StateSource(StateSourceParameters(state_source="estimator"), model)
     source.set_mocap(MocapSample(...))          # whenever motion capture (/mocap/odom) has one
