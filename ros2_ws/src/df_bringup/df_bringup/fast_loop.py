@@ -190,6 +190,7 @@ class LockstepTrial:
         # base poses by time (the bag's /ground_truth/odom) and the measured joints at each change of
         # the measured contact flags, by the state's stamp (the driver's /joint_states and /foot_contacts)
         onsets, truth_poses, joints_at, was_contact = ContactOnsets(), {}, {}, None
+        last_plan = None
         wall0 = time.perf_counter()
         while True:
             robot = sim.robot_state()
@@ -219,6 +220,8 @@ class LockstepTrial:
                 # the state of a tick already answered (with state latency, the first one comes again
                 # while the sim steps): the link sent the same LowCmd again, and the simulated Go2
                 # applies the answer it has, as through the nodes
+                if observer is not None:
+                    observer(sim, last_plan)     # the sim steps this tick too
                 self._apply(go2.poll_answer(t), t, faults)
                 continue
             state = tick.state
@@ -245,6 +248,7 @@ class LockstepTrial:
             if np.isfinite(cmd.forces_t):
                 ages.append((t - cmd.forces_t) * 1e3)
             cmd_t.append(t)
+            last_plan = tick.plan
             if observer is not None:
                 observer(sim, tick.plan)     # each tick: the sim at t (before stepping), the plan applied
             self._apply(go2.poll_answer(t), t, faults)
