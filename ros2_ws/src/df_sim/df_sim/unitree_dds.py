@@ -20,14 +20,13 @@ The protocol carries no driver mode, so LegCommand.mode is inferred: MODE_PASSIV
 torque), MODE_DAMPING (kp 0, kd > 0, no torque) or MODE_WALK (anything else).
 """
 
-import math
 import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from df_common.rotations import matrix_to_rpy, quat_to_matrix
+from df_common.rotations import matrix_to_rpy, matrix_to_rpy_floats, quat_to_matrix, quat_to_matrix_floats
 from df_common.types import RobotState
 from df_go2.frames import LowCmdReader, LowStateWriter
 from df_go2.dds import DdsParameters, LowLevelChannel
@@ -124,13 +123,7 @@ class SimulatedGo2Dds:
     def publish_reading(self, state: RobotState, imu, joint_torques=None):
         """publish_state with the IMU's own reading (df_sim's ImuReading: orientation, body-frame
         angular velocity and specific force), as the simulated robot measures it each tick."""
-        x, y, z, w = (float(v) for v in imu.orientation)
-        # roll, pitch, yaw of the orientation (Z-Y-X, as df_common.rotations.matrix_to_rpy), from
-        # its rotation matrix's last row and first column
-        n = x * x + y * y + z * z + w * w
-        r20, r21, r22 = 2 * (x * z - y * w) / n, 2 * (y * z + x * w) / n, 1 - 2 * (x * x + y * y) / n
-        r00, r10 = 1 - 2 * (y * y + z * z) / n, 2 * (x * y + z * w) / n
-        rpy = (math.atan2(r21, r22), -math.asin(min(max(r20, -1.0), 1.0)), math.atan2(r10, r00))
+        rpy = matrix_to_rpy_floats(quat_to_matrix_floats(imu.orientation))
         self._publish(state, imu.orientation, imu.angular_velocity, imu.linear_acceleration, rpy, joint_torques,
                       None)
 
