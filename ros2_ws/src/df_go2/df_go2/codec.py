@@ -107,15 +107,17 @@ class Codec:
                 return view
         raise KeyError(f"{self.struct.name} has no evenly spaced field {path!r}")
 
-    def field(self, path: str) -> np.ndarray:
-        """The scratch buffer's value of one field, evenly spaced or not (a copy for the latter):
-        what `decode` would give for it, after `load`, without decoding the rest."""
+    def field_reader(self, path: str):
+        """A function giving the scratch buffer's value of one field, evenly spaced or not (a copy
+        for the latter): what `decode` would give for it, after `load`, without decoding the rest.
+        Resolved once, for code that reads the same field every tick."""
         for p, view, _ in self._single:
             if p == path:
-                return view
+                return lambda: view
         for p, shape, _, _, views in self._multi:
             if p == path:
-                return np.concatenate([v for _, _, v in views]).reshape(shape)
+                parts = [v for _, _, v in views]
+                return lambda: np.concatenate(parts).reshape(shape)
         raise KeyError(f"{self.struct.name} has no field {path!r}")
 
     def sample(self) -> bytes:

@@ -113,6 +113,7 @@ class LowCmdReader:
         view = self.codec.view
         self._head, self._level_flag, self._reserve = view("head"), view("level_flag"), view("reserve")
         self._crc_field = view("crc")
+        self._mode = self.codec.field_reader("motor_cmd.mode")     # not evenly spaced in the CDR layout
         self._joints = tuple(view(f"motor_cmd.{k}") for k in ("q", "dq", "kp", "kd", "tau"))
 
     def read(self, sample, t: float):
@@ -131,7 +132,7 @@ class LowCmdReader:
         if not np.isfinite(q).all() or not np.isfinite(dq).all() or not np.isfinite(kp).all() \
                 or not np.isfinite(kd).all() or not np.isfinite(tau).all():
             return None, None, "non_finite", "non-finite motor command"
-        servo = self.codec.field("motor_cmd.mode")[slots] == MOTOR_MODE_SERVO
+        servo = self._mode()[slots] == MOTOR_MODE_SERVO
         if not servo.all():
             kp, kd, tau = np.where(servo, kp, 0.0), np.where(servo, kd, 0.0), np.where(servo, tau, 0.0)
         if not kp.any() and not tau.any():
