@@ -267,7 +267,7 @@ class Go2Link:
         else:
             stamp = as_stamped(measured.t)
             self._wait_for(lambda: source.mocap is not None and abs(source.mocap.t - stamp) <= _SAME_STAMP_S,
-                           f"/mocap/odom of the state at {stamp:.3f} s")
+                           "/mocap/odom of", stamp)
         state, problem = source.update(stamp, measured)
         plan, mpc_tick = None, False
         if state is None:
@@ -305,6 +305,9 @@ class Go2Link:
 
     def _lockstep_inputs(self, stamp):
         """The plan and forces the loop-timing rule names for the state at `stamp`, waited for."""
+        ok, plan, forces, _ = self.selector.select(stamp)
+        if ok:
+            return plan, forces           # the common case: nothing to wait for
         since = time.monotonic()
         selected = {}
 
@@ -313,14 +316,16 @@ class Go2Link:
             selected["inputs"] = (plan, forces)
             return ok
 
-        self._wait_for(ready, f"/plan and /mpc/forces for the state at {stamp:.3f} s", resend=True)
+        self._wait_for(ready, "/plan and /mpc/forces for", stamp, resend=True)
         return selected["inputs"]
 
-    def _wait_for(self, ready, what: str, resend: bool = False):
+    def _wait_for(self, ready, what: str, stamp: float, resend: bool = False):
         """Wait (under the lock, which the wait releases) until ready(); every LOCKSTEP_RESEND_S wall
-        the wait is counted once and, with resend, the MPC tick's state goes out again."""
+        the wait is counted once and, with resend, the MPC tick's state goes out again. `what` (of or
+        for) the state at `stamp` names it in the stats and errors."""
         if ready():
             return
+        what = f"{what} the state at {stamp:.3f} s"
         if self._thread is None or threading.current_thread() is not self._thread:
             raise LockstepStall(f"lockstep: no {what}, and nothing else can deliver it")
         self.stats.waiting_for = what
