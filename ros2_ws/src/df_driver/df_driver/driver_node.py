@@ -96,8 +96,6 @@ class DriverNode(Node):
         self.exit_code = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        bag = QoSProfile(depth=BAG_TOPIC_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_command = self.create_publisher(LegCommandMsg, "leg_command", bag)
         self.pub_robot_state = self.create_publisher(RobotStateMsg, "robot_state", reliable)
         self.pub_odom = self.create_publisher(Odometry, "odom", 10)
         # Plans, forces, mode requests and motion capture are taken by the node's own loop;
@@ -109,17 +107,17 @@ class DriverNode(Node):
         self.create_service(SetMode, "driver/set_mode", self._on_set_mode)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.diagnostics_period, self._report, clock=steady)
-        self._start_go2_link(model)
+        self._start_go2_link(model, reliable)
 
     # === the robot link ===========================================================================
 
-    def _start_go2_link(self, model):
+    def _start_go2_link(self, model, reliable):
         from df_go2.dds import ChannelError, LowLevelChannel
 
         p = self.go2_params
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         bag = QoSProfile(depth=BAG_TOPIC_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_command = self.create_publisher(LegCommandMsg, "leg_command", bag)
         self.pub_joints = self.create_publisher(JointState, "joint_states", bag)
         self.pub_contacts = self.create_publisher(FootContacts, "foot_contacts", bag)
         self.pub_imu = self.create_publisher(Imu, "imu/data", bag)
