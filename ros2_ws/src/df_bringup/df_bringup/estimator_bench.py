@@ -1,11 +1,11 @@
 """df_estimator_bench: df_driver's state estimator against MuJoCo's ground truth over a beam crossing.
 
 The trial runs on the one-process fast path (df_bringup.fast_loop), the controller on the trial's
-state source (motion capture by default); every control tick the estimator is fed what df_sim
-publishes of the robot's sensors, as the stack's state source reads them
-(df_bringup.fast_loop.sensor_reading): the IMU (orientation, body gyro, body specific force), the
-joint encoders and the foot-force sensors, with the trial variation's noise, biases, flicker and
-latency (df_sim.variation.SensorModel; levels and sources: docs/sim.md, "Trial variation";
+state source (motion capture by default); every control tick the estimator is fed the robot's
+sensors as df_sim reads them (`sensor_reading` below: float64, before the LowState's float32
+rounding): the IMU (orientation, body gyro, body specific force), the joint encoders and the
+foot-force sensors, with the trial variation's noise, biases, flicker and latency
+(df_sim.variation.SensorModel; levels and sources: docs/sim.md, "Trial variation";
 `--no-variation`: exact sensors). It prints
 
     {"drift_m": {"x", "y", "z"}, "yaw_drift_deg", "velocity_rms_mps", "tick_us": {"p50", "p99"}, ...}
@@ -37,8 +37,24 @@ def _wrap(angle):
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+def sensor_reading(t: float, state, imu, torques):
+    """What the simulated robot's sensors say at t, as a MeasuredState (df_driver.go2_bridge_core)
+    and a MocapSample: df_sim's readings in float64, before the LowState's float32 and int16 fields
+    round them (the stack itself reads them through the LowState, on every path)."""
+    from df_driver.go2_bridge_core import MeasuredState
+    from df_driver.state_source import MocapSample
+
+    measured = MeasuredState(t=t, tick=0, joint_positions=state.joint_positions,
+                             joint_velocities=state.joint_velocities, joint_torques=torques,
+                             quaternion=imu.orientation, gyroscope=imu.angular_velocity,
+                             accelerometer=imu.linear_acceleration, foot_force=state.foot_forces[:, 2].copy(),
+                             foot_contact=state.foot_contact)
+    mocap = MocapSample(t, state.position, state.quaternion, state.linear_velocity, state.angular_velocity)
+    return measured, mocap
+
+
 def run(cfg: TrialConfig, estimator_overrides: dict = None, profile: int = 0):
-    from df_bringup.fast_loop import run_fast_trial, sensor_reading
+    from df_bringup.fast_loop import run_fast_trial
     from df_common.go2_model import load_pinocchio_model
     from df_common.validation import build_dataclass
     from df_driver.state_estimator import StateEstimator, StateEstimatorParameters

@@ -45,22 +45,6 @@ def exception_fault(t: float, source: str, e: BaseException) -> Fault:
     return Fault(t, source, "exception", f"{type(e).__name__}: {e}{at}")
 
 
-def sensor_reading(t: float, state, imu, torques):
-    """What the robot's sensors say of the simulated robot at t, as the driver's state source takes
-    it (df_driver.go2_bridge_core.MeasuredState): the numbers df_sim publishes on /joint_states,
-    /imu/data and /foot_contacts (the foot sensors' normal force), and on /mocap/odom."""
-    from df_driver.go2_bridge_core import MeasuredState
-    from df_driver.state_source import MocapSample
-
-    measured = MeasuredState(t=t, tick=0, joint_positions=state.joint_positions,
-                             joint_velocities=state.joint_velocities, joint_torques=torques,
-                             quaternion=imu.orientation, gyroscope=imu.angular_velocity,
-                             accelerometer=imu.linear_acceleration, foot_force=state.foot_forces[:, 2].copy(),
-                             foot_contact=state.foot_contact)
-    mocap = MocapSample(t, state.position, state.quaternion, state.linear_velocity, state.angular_velocity)
-    return measured, mocap
-
-
 def driver_fault(t: float, status) -> Fault:
     """The leg controller at ERROR: it caught an exception of its own ("driver error (...)") or
     refused its inputs, and damps the legs. Either way the trial from here on is not the robot's."""
