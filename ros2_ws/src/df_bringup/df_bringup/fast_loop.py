@@ -86,14 +86,14 @@ class LockstepTrial:
             raise ValueError(f"overrides for unknown packages {sorted(unknown)} (df_sim, df_planner, df_mpc, "
                              "df_driver)")
         self.terrain = cfg.terrain()
-        self.timing = loop_timing()
+        self.timing = loop_timing(extra)
         self.sim = Go2Simulation(self.terrain, sim_parameters(cfg, extra.get("df_sim")))
         self.planner = FootstepPlanner(self.terrain, build_dataclass(
             PlannerParameters, node_parameters("df_planner"),
             **{**extra.get("df_planner", {}), **planner_overrides(cfg)}))
-        self.mpc = CentroidalMpc(build_dataclass(MpcParameters, node_parameters("df_mpc"),
-                                                 **{**extra.get("df_mpc", {}), **mpc_overrides(cfg)}),
-                                 body_model_from_urdf())
+        mpc_params = build_dataclass(MpcParameters, node_parameters("df_mpc"),
+                                     **{**extra.get("df_mpc", {}), **mpc_overrides(cfg)})
+        self.mpc = CentroidalMpc(mpc_params, body_model_from_urdf(inertia=mpc_params.inertia_model))
         driver = node_parameters("df_driver")
         self.driver = LegController(build_dataclass(DriverParameters, driver, **extra.get("df_driver", {})))
         self.state_source = StateSource(build_dataclass(StateSourceParameters, driver, **driver_overrides(cfg)),

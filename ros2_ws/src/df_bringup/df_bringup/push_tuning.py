@@ -27,6 +27,7 @@ SPACE = (
     ("df_mpc", "roll_weight", 0.1, 5.0, True),
     ("df_mpc", "y_weight", 5.0, 80.0, True),
     ("df_planner", "body_height_offset", -0.05, 0.0, False),
+    ("df_planner", "lateral_position_gain", 0.0, 0.6, False),
 )
 DEFAULT_GAITS = (("walk", 0.75), ("trot", 0.75))
 STATE_WEIGHT_INDEX = {"roll_weight": 0, "y_weight": 4}     # BODY_STATE_FIELDS order
@@ -52,25 +53,40 @@ def overrides_from(values: dict) -> dict:
     return out
 
 
-def evaluate(values: dict, seeds, gaits, speed: float = 0.3, beam: str = "maps/beam_0.15.yaml", log=None):
-    """(crossed, trials, mean distance fraction, rows) of one parameter set."""
+def _trial(job):
+    """One pushed trial of the tuning set (a worker process's unit): (gait, d, seed, result)."""
     from df_bringup.fast_loop import run_fast_trial
 
+    g, d, seed, speed, beam, overrides = job
+    # the start offsets are the sim's trial variation of the seed, as in the campaigns
+    cfg = TrialConfig(map=beam, gait=g, duty_factor=d, speed=speed, seed=seed, push="paper")
+    result, _ = run_fast_trial(cfg, overrides=overrides)
+    terrain = cfg.terrain()
+    return g, d, seed, result, terrain.goal_x - terrain.start.x
+
+
+def evaluate(values: dict, seeds, gaits, speed: float = 0.3, beam: str = "maps/beam_0.15.yaml", log=None,
+             jobs: int = 1):
+    """(crossed, trials, mean distance fraction, rows) of one parameter set; `jobs` trials at once
+    (worker processes: each trial is a whole simulation, independent of the others)."""
     overrides = overrides_from(values)
+    work = [(g, d, seed, speed, beam, overrides) for g, d in gaits for seed in seeds]
+    if jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            done = list(pool.map(_trial, work))
+    else:
+        done = [_trial(job) for job in work]
     rows, crossed, frac = [], 0, 0.0
-    for g, d in gaits:
-        for seed in seeds:
-            # the start offsets are the sim's trial variation of the seed, as in the campaigns
-            cfg = TrialConfig(map=beam, gait=g, duty_factor=d, speed=speed, seed=seed, push="paper")
-            result, _ = run_fast_trial(cfg, overrides=overrides)
-            ok = result["outcome"] == "crossed"
-            crossed += ok
-            terrain = cfg.terrain()
-            frac += 1.0 if ok else min(1.0, result.get("distance_m", 0.0) / (terrain.goal_x - terrain.start.x))
-            rows.append(dict(gait=g, duty_factor=d, seed=seed, outcome=result["outcome"], reason=result["reason"],
-                             distance_m=result.get("distance_m")))
-            if log:
-                log(f"  {g} {d} seed {seed}: {result['outcome']} {result['reason']}")
+    for g, d, seed, result, course in done:
+        ok = result["outcome"] == "crossed"
+        crossed += ok
+        frac += 1.0 if ok else min(1.0, result.get("distance_m", 0.0) / course)
+        rows.append(dict(gait=g, duty_factor=d, seed=seed, outcome=result["outcome"], reason=result["reason"],
+                         distance_m=result.get("distance_m")))
+        if log:
+            log(f"  {g} {d} seed {seed}: {result['outcome']} {result['reason']}")
     n = len(rows)
     return crossed, n, frac / max(n, 1), rows
 
@@ -96,6 +112,7 @@ def main(argv=None):
     ap.add_argument("--speed", type=float, default=0.3)
     ap.add_argument("--trials", type=int, default=8, help="tune: Optuna trials")
     ap.add_argument("--storage", default=None, help="tune: Optuna storage URL (default in memory)")
+    ap.add_argument("--jobs", type=int, default=1, help="trials at once (worker processes; 2 uses both cores here)")
     a = ap.parse_args(argv)
     gaits = [(g.split(":")[0], float(g.split(":")[1])) for g in a.gaits]
     seeds = range(*a.seeds)
@@ -103,11 +120,11 @@ def main(argv=None):
     t0 = time.monotonic()
     if a.mode == "evaluate":
         values = parse_set(a.set)
-        ok, n, frac, rows = evaluate(values, seeds, gaits, a.speed, log=log)
+        ok, n, frac, rows = evaluate(values, seeds, gaits, a.speed, log=log, jobs=a.jobs)
         print(json.dumps(dict(values=values, crossed=ok, trials=n, distance_fraction=round(frac, 3),
                               wall_s=round(time.monotonic() - t0, 1), rows=rows)))
         return 0
-    print(json.dumps(dict(tune(a.trials, seeds, gaits, a.speed, a.storage, log), config=config_values())))
+    print(json.dumps(dict(tune(a.trials, seeds, gaits, a.speed, a.storage, log, a.jobs), config=config_values())))
     return 0
 
 
@@ -123,13 +140,13 @@ def config_values() -> dict:
     return out
 
 
-def tune(n_trials: int, seeds, gaits, speed: float, storage=None, log=print) -> dict:
+def tune(n_trials: int, seeds, gaits, speed: float, storage=None, log=print, jobs: int = 1) -> dict:
     import optuna
 
     def objective(trial):
         values = {f"{pkg}.{name}": trial.suggest_float(f"{pkg}.{name}", lo, hi, log=log_scale)
                   for pkg, name, lo, hi, log_scale in SPACE}
-        ok, n, frac, _ = evaluate(values, seeds, gaits, speed)
+        ok, n, frac, _ = evaluate(values, seeds, gaits, speed, jobs=jobs)
         log(f"trial {trial.number}: {ok}/{n} crossed, course fraction {frac:.3f}: {values}")
         trial.set_user_attr("crossed", ok)
         trial.set_user_attr("trials", n)
@@ -138,6 +155,8 @@ def tune(n_trials: int, seeds, gaits, speed: float, storage=None, log=print) -> 
     sampler = optuna.samplers.TPESampler(seed=0, n_startup_trials=4)
     study = optuna.create_study(direction="maximize", sampler=sampler,
                                 storage=storage, study_name="push_tuning", load_if_exists=True)
+    if not study.trials:
+        study.enqueue_trial(config_values())      # the shipped values are the first point judged
     study.optimize(objective, n_trials=n_trials)
     best = study.best_trial
     return dict(best_value=best.value, crossed=best.user_attrs.get("crossed"), of=best.user_attrs.get("trials"),

@@ -168,12 +168,12 @@ def node_parameters(package: str) -> dict:
     return dict((data.get(node) or {}).get("ros__parameters") or {})
 
 
-def loop_timing() -> LoopTiming:
-    """The loop timing every node uses (their config files must agree; checked here)."""
-    sim = node_parameters("df_sim")
-    planner = node_parameters("df_planner")
-    mpc = node_parameters("df_mpc")
-    driver = node_parameters("df_driver")
+def loop_timing(overrides: dict | None = None) -> LoopTiming:
+    """The loop timing every node uses (their config files must agree; checked here), with a trial's
+    overrides ({"df_driver": {"latency_ticks": 4}}, as `df_trial --set` gives them) over the files."""
+    o = overrides or {}
+    sim, planner, mpc, driver = ({**node_parameters(pkg), **o.get(pkg, {})}
+                                 for pkg in ("df_sim", "df_planner", "df_mpc", "df_driver"))
     control_dt = float(sim.get("control_dt", 0.002))
     every = {n: int(p["mpc_every"]) for n, p in (("planner", planner), ("mpc", mpc), ("driver", driver))
              if "mpc_every" in p}

@@ -34,3 +34,5 @@ mpc_node:
     disturbance_max_torque: 10.0      # [N m]
     force_delay: 0.004          # [s] a solve's forces act on the measured state this long after its state's stamp:
                                 # the driver's latency_ticks (1 tick) + the state's own latency (about 1 tick)
+    inertia_model: trunk_and_hips  # the body's rotational inertia: trunk_and_hips (the links that turn with the trunk
+                                # when the feet stand) | whole_robot (every link, legs welded); docs/mpc.md "Robot numbers"

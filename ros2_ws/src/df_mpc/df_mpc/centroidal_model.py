@@ -31,9 +31,9 @@ I_RPY, I_POS, I_OMEGA, I_VEL, I_G = slice(0, 3), slice(3, 6), slice(6, 9), slice
 
 @dataclass(frozen=True)
 class BodyModel:
-    """Mass properties of the whole robot as one rigid body, from the URDF at the SRDF standing pose."""
+    """Mass properties of the robot as one rigid body, from the URDF at the SRDF standing pose."""
     mass: float                 # [kg]
-    inertia: np.ndarray         # (3, 3) composite rotational inertia about the CoM, base axes [kg m^2]
+    inertia: np.ndarray         # (3, 3) rotational inertia about the CoM, base axes [kg m^2] (INERTIA_MODELS)
     com_offset: np.ndarray      # (3,) CoM in the base frame [m]
     nominal_feet: np.ndarray    # (4, 3) foot frame origins in the base frame at the standing pose [m]
     gravity: float = 9.81       # [m/s^2]
@@ -43,14 +43,26 @@ class BodyModel:
         return self.mass * self.gravity
 
 
-def body_model_from_urdf(pinocchio_model=None, gravity: float = 9.81) -> BodyModel:
-    """Composite rigid body of the Go2 at the SRDF 'standing' joint angles (pinocchio.ccrba):
-    total mass, rotational inertia about the CoM and the CoM offset, in the base frame."""
+# Which links the body's rotational inertia is taken over (MpcParameters.inertia_model, docs/mpc.md
+# "Robot numbers"): every link as if the legs were welded to the trunk, or the trunk and the hips
+# only, the links that turn with the trunk when the feet stand on the ground (thighs and calves
+# pivot about the planted feet). Mass and CoM are always the whole robot's.
+INERTIA_MODELS = ("trunk_and_hips", "whole_robot")
+_TURNING_WITH_THE_TRUNK = ("root_joint", "FL_hip_joint", "FR_hip_joint", "RL_hip_joint", "RR_hip_joint")
+
+
+def body_model_from_urdf(pinocchio_model=None, gravity: float = 9.81, inertia: str = "whole_robot") -> BodyModel:
+    """The Go2 at the SRDF 'standing' joint angles: total mass, CoM offset and a rotational inertia
+    about the CoM in the base frame: inertia "whole_robot", the composite of every link
+    (pinocchio.ccrba); "trunk_and_hips", the trunk's and the hips' links alone, each moved to the
+    whole robot's CoM (parallel axes)."""
     import pinocchio as pin
 
     from df_common.go2_kinematics import Go2Kinematics
     from df_common.go2_model import load_pinocchio_model, standing_configuration
 
+    if inertia not in INERTIA_MODELS:
+        raise ValueError(f"inertia must be one of {INERTIA_MODELS}, got {inertia!r}")
     model = pinocchio_model if pinocchio_model is not None else load_pinocchio_model()
     data = model.createData()
     q = standing_configuration(model)
@@ -58,9 +70,18 @@ def body_model_from_urdf(pinocchio_model=None, gravity: float = 9.81) -> BodyMod
     q[3:7] = (0.0, 0.0, 0.0, 1.0)       # base at the origin, identity orientation: world = base axes
     com = pin.centerOfMass(model, data, q)
     pin.ccrba(model, data, q, np.zeros(model.nv))
-    inertia = np.array(data.Ig.inertia, dtype=float)        # about the CoM (Ig.lever is zero)
+    rotational = np.array(data.Ig.inertia, dtype=float)        # about the CoM (Ig.lever is zero)
+    if inertia == "trunk_and_hips":
+        pin.forwardKinematics(model, data, q)
+        rotational = np.zeros((3, 3))
+        for name in _TURNING_WITH_THE_TRUNK:
+            j = model.getJointId(name)
+            link, placement = model.inertias[j], data.oMi[j]
+            r = placement.rotation @ link.lever + placement.translation - com
+            rotational += (placement.rotation @ link.inertia @ placement.rotation.T
+                           + link.mass * (np.dot(r, r) * np.eye(3) - np.outer(r, r)))
     feet = Go2Kinematics(model).foot_positions(q[:3], q[3:7], q[7:])
-    return BodyModel(mass=float(data.Ig.mass), inertia=0.5 * (inertia + inertia.T),
+    return BodyModel(mass=float(data.Ig.mass), inertia=0.5 * (rotational + rotational.T),
                      com_offset=np.array(com, dtype=float), nominal_feet=feet, gravity=gravity)
 
 

@@ -31,7 +31,7 @@ class MpcNode(Node):
         mpc_params = declare_dataclass_parameters(self, MpcParameters())
         check_node_and_mpc(self.config, mpc_params)
         log_parameters(self)
-        self.mpc = CentroidalMpc(mpc_params, body_model_from_urdf())
+        self.mpc = CentroidalMpc(mpc_params, body_model_from_urdf(inertia=mpc_params.inertia_model))
         self.timing = LoopTiming(control_dt=self.config.control_dt, mpc_every=self.config.mpc_every)
         self.monitor = MpcMonitor()
         self.diagnostics = DiagnosticsReporter(self, "df_mpc: mpc_node")

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from df_common.conventions import BODY_STATE_FIELDS
 from df_common.validation import check_bool, check_integer, check_number
+from df_mpc.centroidal_model import INERTIA_MODELS
 
 # BODY_STATE_FIELDS order (roll pitch yaw x y z wx wy wz vx vy vz): docs/conventions.md's prototype weights with
 # roll 3.27 and y 72.3 from the push tuning (df_push_tuning tune, docs/results/README.md; were 0.25 and 20).
@@ -40,6 +41,10 @@ class MpcParameters:
     # measured state shows them): the driver applies them latency_ticks (1 tick) after that state, and
     # the robot's state is itself about a tick old when it arrives (docs/mpc.md "The external wrench").
     force_delay: float = 0.004                # [s]
+    # The body's rotational inertia (df_mpc.centroidal_model.INERTIA_MODELS, docs/mpc.md "Robot
+    # numbers"): the whole robot's composite over-states the roll inertia by 5x when the feet stand,
+    # and its torques then ring at about 23 Hz once forces are 8 ms or more old (the real-time case).
+    inertia_model: str = "trunk_and_hips"
 
     def __post_init__(self):
         check_integer("horizon", self.horizon, 2, 60)
@@ -72,6 +77,8 @@ class MpcParameters:
         check_number("disturbance_max_force", self.disturbance_max_force, 0.0, 1000.0)
         check_number("disturbance_max_torque", self.disturbance_max_torque, 0.0, 100.0)
         check_number("force_delay", self.force_delay, 0.0, 0.1)
+        if self.inertia_model not in INERTIA_MODELS:
+            raise ValueError(f"inertia_model must be one of {', '.join(INERTIA_MODELS)}, got {self.inertia_model!r}")
 
 
 @dataclass

@@ -7,8 +7,8 @@ from scipy.linalg import expm
 
 from df_common.go2_model import load_pinocchio_model, standing_configuration, urdf_path
 from df_common.rotations import rpy_to_matrix
-from df_mpc.centroidal_model import (CentroidalModel, base_to_com, com_to_base, continuous_dynamics,
-                                     discrete_dynamics, shift_to_point)
+from df_mpc.centroidal_model import (CentroidalModel, base_to_com, body_model_from_urdf, com_to_base,
+                                     continuous_dynamics, discrete_dynamics, shift_to_point)
 from df_mpc.rigid_body_sim import RigidBodySim
 
 
@@ -18,26 +18,55 @@ def test_body_mass_is_the_sum_of_the_urdf_link_masses(body):
     assert body.mass == pytest.approx(16.085, abs=1e-3)
 
 
-def test_body_inertia_is_the_composite_of_the_links_at_the_standing_pose(body):
-    # Independent of ccrba: parallel-axis sum over the links placed by forward kinematics.
+def _links_at_the_standing_pose():
+    """[(joint name, mass, centre of mass, rotational inertia about it)] of every link, placed by
+    forward kinematics at the SRDF standing pose with the base at the origin (independent of ccrba)."""
     model = load_pinocchio_model()
     data = model.createData()
     q = standing_configuration(model)
     q[:3], q[3:7] = 0.0, (0.0, 0.0, 0.0, 1.0)
     pin.forwardKinematics(model, data, q)
-    mass, first_moment, links = 0.0, np.zeros(3), []
+    links = []
     for j in range(1, model.njoints):
         inertia, placement = model.inertias[j], data.oMi[j]
         c = placement.rotation @ inertia.lever + placement.translation
-        links.append((inertia.mass, c, placement.rotation @ inertia.inertia @ placement.rotation.T))
-        mass += inertia.mass
-        first_moment += inertia.mass * c
-    com = first_moment / mass
-    total = sum(inertia + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com))
-                for m, c, inertia in links)
+        links.append((model.names[j], inertia.mass, c, placement.rotation @ inertia.inertia @ placement.rotation.T))
+    return links
+
+
+def _about(links, point):
+    """The links' rotational inertia about a point (parallel axes)."""
+    return sum(inertia + m * (np.dot(c - point, c - point) * np.eye(3) - np.outer(c - point, c - point))
+               for _, m, c, inertia in links)
+
+
+def test_body_inertia_is_the_composite_of_the_links_at_the_standing_pose(body):
+    links = _links_at_the_standing_pose()
+    com = sum(m * c for _, m, c, _ in links) / sum(m for _, m, _, _ in links)
     np.testing.assert_allclose(body.com_offset, com, atol=1e-12)
-    np.testing.assert_allclose(body.inertia, total, atol=1e-12)
+    np.testing.assert_allclose(body.inertia, _about(links, com), atol=1e-12)
     np.testing.assert_allclose(np.diag(body.inertia), [0.19, 0.51, 0.56], atol=0.01)   # docs/conventions.md
+
+
+def test_trunk_and_hips_inertia_is_those_links_about_the_whole_robots_com(body):
+    # The MPC's default (MpcParameters.inertia_model): the links that turn with the trunk when the
+    # feet stand, each moved to the whole robot's CoM; mass and CoM stay the whole robot's.
+    turning = [link for link in _links_at_the_standing_pose()
+               if link[0] in ("root_joint", "FL_hip_joint", "FR_hip_joint", "RL_hip_joint", "RR_hip_joint")]
+    assert len(turning) == 5
+    trunk = body_model_from_urdf(inertia="trunk_and_hips")
+    np.testing.assert_allclose(trunk.inertia, _about(turning, np.array(body.com_offset)), atol=1e-12)
+    np.testing.assert_allclose(np.diag(trunk.inertia), [0.037, 0.222, 0.235], atol=0.001)   # docs/mpc.md
+    assert trunk.mass == body.mass
+    np.testing.assert_array_equal(trunk.com_offset, body.com_offset)
+    np.testing.assert_array_equal(trunk.nominal_feet, body.nominal_feet)
+    # the whole robot's roll inertia is five times the trunk's and hips' (docs/mpc.md)
+    assert body.inertia[0, 0] / trunk.inertia[0, 0] == pytest.approx(5.0, abs=0.1)
+
+
+def test_an_unknown_inertia_model_is_refused():
+    with pytest.raises(ValueError, match="inertia must be one of"):
+        body_model_from_urdf(inertia="legs_welded")
 
 
 def test_discretization_is_the_exact_zero_order_hold(body, rng):

@@ -27,6 +27,7 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "df_mpc.yaml"
     ("osqp_max_iter", 0, "osqp_max_iter"),
     ("osqp_scaling", -1, "osqp_scaling"),
     ("accept_inaccurate", "yes", "accept_inaccurate"),
+    ("inertia_model", "composite", "inertia_model must be one of trunk_and_hips, whole_robot"),
 ])
 def test_invalid_mpc_parameters_are_refused_naming_the_parameter(name, value, words):
     with pytest.raises(ValueError, match=re.escape(words)):
