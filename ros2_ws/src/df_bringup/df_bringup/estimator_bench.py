@@ -124,7 +124,8 @@ def run(cfg: TrialConfig, estimator_overrides: dict = None, profile: int = 0):
         "duration_s": round(float(log["t"][-1] - log["t"][0]), 3),
         "ticks": len(log["t"]),
         "trial_outcome": score.get("outcome"),
-        "still_s": round(float(np.sum(log["still"])) * (log["t"][1] - log["t"][0]), 3),
+        # the states' own spacing (with state latency the first state comes twice: t[1] - t[0] is 0)
+        "still_s": round(float(np.sum(log["still"])) * float(np.median(np.diff(log["t"]))), 3),
         "slip_ticks": int(np.sum(log["slipping"])),
         "learnt_gyro_bias": [round(float(x), 5) for x in estimator.gyro_bias],
         "true_gyro_bias": [round(float(x), 5) for x in variation[0].gyro_bias],

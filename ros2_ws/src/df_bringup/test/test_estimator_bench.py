@@ -14,3 +14,6 @@ def test_the_bench_runs_on_a_trial_with_state_latency_and_measures_its_drift():
     for value in (*r["drift_m"].values(), r["yaw_drift_deg"], r["velocity_rms_mps"], *r["tick_us"].values()):
         assert math.isfinite(value)
     assert abs(r["drift_m"]["y"]) < 0.05 and r["velocity_rms_mps"] < 0.2   # 2 s of standing up and trotting
+    # the robot stands still for part of its stand-up (counted on the states' spacing, not on the
+    # first two states, which state latency makes the same)
+    assert 0.1 < r["still_s"] < 1.5

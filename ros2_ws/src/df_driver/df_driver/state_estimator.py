@@ -49,6 +49,7 @@ from df_common.types import ERROR, OK, WARN, RobotState
 from df_common.validation import check_bool, check_number
 
 from df_driver import estimator_kernel as kernel
+from df_driver.still_rotation import PlantedTurn
 
 
 # The filter is exact per axis: A, H, Q and R do not couple x, y and z (the rotation enters the
@@ -170,7 +171,8 @@ class StateEstimator:
         v = kernel.views(self._buf)
         self._X, self._P, self._quat, self._bias = v["X"], v["P"], v["quat"], v["bias"]
         self._trust, self._slipping, self._s, self._o = v["trust"], v["slipping"], v["s"], v["out"]
-        self._omega_world, self._forces = v["omega_world"], v["forces"]
+        self._omega_world, self._forces, self._rel = v["omega_world"], v["forces"], v["rel"]
+        self._planted = PlantedTurn()
         self._onset, self._mismatch, self._state = v["onset"], v["mismatch"], v["state"]
         self._s[kernel.S_YAW_BIAS_VAR] = self.params.initial_gyro_bias_std ** 2
         self._contact = np.zeros(NUM_LEGS, dtype=bool)
@@ -257,6 +259,8 @@ class StateEstimator:
             s[i] = math.nan
         self._onset[:] = math.nan
         self._mismatch[:] = math.nan
+        self._planted.end()                         # a window open at the reset is dropped (no correction)
+        self._bias_variance_before = s[kernel.S_YAW_BIAS_VAR]
         self._latched = []            # ERROR findings, kept until reset
         self._latched_kinds = set()
         self._warnings = []
@@ -351,6 +355,8 @@ class StateEstimator:
             for j in (0, 1, 2, 3, 4, 5, 7, 8):
                 args[j] = np.array(args[j], dtype=float).ravel() if np.ndim(args[j]) == 1 else np.zeros(0)
             code = self._tick(t, *args, self._k, self._buf, self._contact)
+        if code != kernel.HELD:
+            self._track_still(t)
         if code == kernel.NOMINAL and not self._latched:
             # the common tick: nothing to report
             self._warnings = []
@@ -365,6 +371,33 @@ class StateEstimator:
                 self._publish_status()
             return self._out
         return self._report(t, code)
+
+    def _track_still(self, t):
+        """The body's turn while it stood (df_driver.still_rotation): the kernel fused each still
+        tick's gyro z reading as bias alone and held the yaw; the feet measure how fast the body
+        turned meanwhile, block by block, and the share of the bias those ticks gave, and the yaw
+        they held, are corrected by it."""
+        s, planted = self._s, self._planted
+        variance = s[kernel.S_YAW_BIAS_VAR]
+        if float(self._forces.min()) >= self.params.contact_force_low:
+            still = s[kernel.S_STILL] == 1.0
+            kept = min(variance / self._bias_variance_before, 1.0) \
+                if still and self._bias_variance_before > 0.0 else 1.0
+            self._correct_turn(*planted.add(t, self._rel, self._o[kernel.O_YAW], kept,
+                                            s[kernel.S_DT] if still else 0.0))
+        elif planted.active:
+            self._correct_turn(*planted.end())
+        self._bias_variance_before = variance
+
+    def _correct_turn(self, bias_correction, turn):
+        if bias_correction:
+            m = self.params.max_gyro_bias
+            self._bias[2] = min(max(self._bias[2] - bias_correction, -m), m)
+        if turn:
+            # the orientation turned about the world's vertical: q <- q_z(turn) q (x y z w)
+            x, y, z, w = self._quat.tolist()
+            sz, cz = math.sin(0.5 * turn), math.cos(0.5 * turn)
+            self._quat[:] = (cz * x - sz * y, cz * y + sz * x, cz * z + sz * w, cz * w - sz * z)
 
     def _report(self, t, code) -> RobotState:
         """A tick with something to say: the kernel's flags and figures worded as warnings and

@@ -23,7 +23,11 @@ class SyntheticGo2:
     def __init__(self, model, velocity=(0.0, 0.0, 0.0), yaw=0.0, gait="stand", duty_factor=0.75,
                  swing_time=0.15, swing_height=0.08, seed=0, gyro_std=0.0, gyro_bias=(0.0, 0.0, 0.0),
                  accel_std=0.0, accel_bias=(0.0, 0.0, 0.0), tilt_std=0.0, joint_position_std=0.0,
-                 joint_velocity_std=0.0, force_std=0.0, start=(0.0, 0.0, 0.0), walk_start=0.0, ramp=0.5):
+                 joint_velocity_std=0.0, force_std=0.0, start=(0.0, 0.0, 0.0), walk_start=0.0, ramp=0.5,
+                 stand_turn=(0.0, 0.0)):
+        """stand_turn (rate [rad/s], duration [s]): standing ("stand" gait), the base turns about the
+        vertical at that rate for that long from t = 0 while the feet stay where they stood, as a
+        robot settling after its stand-up does."""
         self.legs = go2_leg_kinematics(model)
         q0 = standing_configuration(model)[7:]
         self.nominal = np.array([self.legs[i].foot_position(q0[3 * i:3 * i + 3]) for i in range(NUM_LEGS)])
@@ -35,6 +39,9 @@ class SyntheticGo2:
         self.p0 = np.array([start[0], start[1], -float(self.nominal[:, 2].mean())])
         self.gait = None if gait == "stand" else make_gait(gait, duty_factor, swing_time)
         self.swing_height = swing_height
+        self.turn_rate, self.turn_time = (float(v) for v in stand_turn)
+        if self.turn_rate and self.gait is not None:
+            raise ValueError("stand_turn: only for the stand gait")
         self.rng = np.random.default_rng(seed)
         self.gyro_std, self.accel_std, self.tilt_std = gyro_std, accel_std, tilt_std
         self.gyro_bias, self.accel_bias = np.asarray(gyro_bias, float), np.asarray(accel_bias, float)
@@ -61,6 +68,14 @@ class SyntheticGo2:
 
     def base_acceleration(self, t):
         return self.velocity * self._speed_fraction(t)[2]
+
+    def _turn(self, t):
+        """(yaw, yaw rate) at t."""
+        if not self.turn_rate or t <= 0.0:
+            return self.yaw, 0.0
+        if t < self.turn_time:
+            return self.yaw + self.turn_rate * t, self.turn_rate
+        return self.yaw + self.turn_rate * self.turn_time, 0.0
 
     def _phase(self, leg, t):
         g = self.gait
@@ -107,7 +122,7 @@ class SyntheticGo2:
         for i, leg in enumerate(self.legs):
             f, stance[i], lift[i], down[i] = self.foot_position(i, t)
             hint = None if self._q_prev is None else self._q_prev[3 * i:3 * i + 3]
-            sol, ok = leg.inverse(self.R.T @ (f - p), hint)
+            sol, ok = leg.inverse(yaw_matrices(self._turn(t)[0]).T @ (f - p), hint)
             assert ok, f"synthetic foot target out of reach for leg {i} at t={t}"
             q[3 * i:3 * i + 3] = sol
         return q, stance, lift, down
@@ -124,13 +139,17 @@ class SyntheticGo2:
         n = int(stance.sum())
         forces = np.where(stance, WEIGHT / max(n, 1), 0.0)
         rng = self.rng
-        gyro = self.gyro_bias + rng.normal(0.0, self.gyro_std, 3) if self.gyro_std else self.gyro_bias.copy()
+        yaw, yaw_rate = self._turn(t)
+        gyro = self.gyro_bias + np.array([0.0, 0.0, yaw_rate])
+        if self.gyro_std:
+            gyro = gyro + rng.normal(0.0, self.gyro_std, 3)
         accel = self.R.T @ (self.base_acceleration(t) + np.array([0.0, 0.0, 9.81])) + self.accel_bias
         if self.accel_std:
             accel = accel + rng.normal(0.0, self.accel_std, 3)
-        imu_q = self.quaternion.copy()
+        quaternion = rpy_to_quat((0.0, 0.0, yaw))
+        imu_q = quaternion.copy()
         if self.tilt_std:
-            imu_q = rpy_to_quat(np.array([0.0, 0.0, self.yaw]) + np.r_[rng.normal(0.0, self.tilt_std, 2), 0.0])
+            imu_q = rpy_to_quat(np.array([0.0, 0.0, yaw]) + np.r_[rng.normal(0.0, self.tilt_std, 2), 0.0])
         if self.qstd:
             q = q + rng.normal(0.0, self.qstd, 12)
         if self.dqstd:
@@ -138,7 +157,7 @@ class SyntheticGo2:
         if self.fstd:
             forces = forces + rng.normal(0.0, self.fstd, NUM_LEGS)
         plan = SimpleNamespace(liftoff_time=lift, touchdown_time=down)
-        truth = (self.base_position(t), self.base_velocity(t), self.quaternion.copy())
+        truth = (self.base_position(t), self.base_velocity(t), quaternion)
         return truth, (t, imu_q, gyro, accel, q, dq, forces, plan)
 
 

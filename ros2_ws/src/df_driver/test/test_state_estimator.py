@@ -81,6 +81,22 @@ def test_standing_still_holds_yaw_while_the_yaw_rate_bias_is_learnt(model):
     assert abs(est.yaw_rate_bias_std - steady) < 0.2 * steady
 
 
+def test_a_body_turning_on_its_planted_feet_while_still_does_not_bias_the_yaw_rate(model):
+    """Settling after its stand-up the body turns slowly on its planted feet (-4 mrad/s for 1.5 s
+    here; the bench's seed 0: -1.6 mrad/s on average, docs/benchmarks.md), too slowly for the still
+    test to see. The zero angular-rate update alone would take that turn as bias (measured without
+    the correction: 0.0043 rad/s after 4 s of standing, and the yaw 0.35 deg off, held through the
+    turn); the feet's kinematics (df_driver.still_rotation) take it out of the bias (measured:
+    within 1e-4 rad/s) and put it into the yaw (0.01 deg)."""
+    noise = dict(GO2_NOISE, gyro_bias=(0.0, 0.0, 0.005), tilt_std=0.0)
+    scenario = SyntheticGo2(model, gait="stand", stand_turn=(-0.004, 1.5), **noise)
+    est, out, truth, _ = _run(model, scenario, 4.0)
+    assert est.still
+    assert abs(est.gyro_bias[2] - 0.005) < 3e-4                                    # [rad/s]
+    assert abs(_yaw_deg(out.quaternion) - _yaw_deg(truth[2])) < 0.05               # [deg] of -0.34
+    assert math.isfinite(est._planted.last_rate)
+
+
 def test_roll_and_pitch_rate_biases_are_learnt_by_the_tilt_integral_while_trotting(model):
     """Roll and pitch rate biases of 0.01 rad/s (twice the trial variation's sigma): the tilt
     correction's integral learns them within 5e-4 rad/s over 1 s of standing and 9 s of trot, and
