@@ -378,16 +378,16 @@ class StateEstimator:
         turned meanwhile, block by block, and the share of the bias those ticks gave, and the yaw
         they held, are corrected by it."""
         s, planted = self._s, self._planted
-        variance = s[kernel.S_YAW_BIAS_VAR]
-        if float(self._forces.min()) >= self.params.contact_force_low:
-            still = s[kernel.S_STILL] == 1.0
-            kept = min(variance / self._bias_variance_before, 1.0) \
-                if still and self._bias_variance_before > 0.0 else 1.0
-            self._correct_turn(*planted.add(t, self._rel, self._o[kernel.O_YAW], kept,
-                                            s[kernel.S_DT] if still else 0.0))
+        variance, still, dt = s[kernel.S_YAW_BIAS_VAR], s[kernel.S_STILL] == 1.0, s[kernel.S_DT]
+        f0, f1, f2, f3 = self._forces.tolist()
+        if min(f0, f1, f2, f3) >= self.params.contact_force_low:
+            before = self._bias_variance_before
+            kept = min(variance / before, 1.0) if still and before > 0.0 else 1.0
+            self._correct_turn(*planted.add(t, self._rel.tolist(), float(self._o[kernel.O_YAW]), kept,
+                                            dt if still else 0.0))
         elif planted.active:
             self._correct_turn(*planted.end())
-        self._bias_variance_before = variance
+        self._bias_variance_before = float(variance)
 
     def _correct_turn(self, bias_correction, turn):
         if bias_correction:

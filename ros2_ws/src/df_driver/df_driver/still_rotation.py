@@ -24,43 +24,46 @@ block, and their bias cancels in the difference.
 
 import math
 
-import numpy as np
-
 from df_common.conventions import NUM_LEGS
 
 BLOCK_TICKS = 25          # ticks averaged into one block (50 ms at 500 Hz: the settling turn changes within 0.2 s)
 
 
-def planar_rotation(before: np.ndarray, after: np.ndarray) -> float:
+def planar_rotation(before, after) -> float:
     """The rotation about the vertical [rad] that best takes the points `before` (n, 2) to `after`
     (n, 2), each about its own centroid (least squares)."""
-    a = before - before.mean(axis=0)
-    b = after - after.mean(axis=0)
-    cross = float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
-    dot = float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
+    n = len(before)
+    ax, ay = sum(p[0] for p in before) / n, sum(p[1] for p in before) / n
+    bx, by = sum(p[0] for p in after) / n, sum(p[1] for p in after) / n
+    cross = dot = 0.0
+    for (x0, y0), (x1, y1) in zip(before, after):
+        x0, y0, x1, y1 = x0 - ax, y0 - ay, x1 - bx, y1 - by
+        cross += x0 * y1 - y0 * x1
+        dot += x0 * x1 + y0 * y1
     return math.atan2(cross, dot)
 
 
 class PlantedTurn:
     """`add(t, rel, yaw, kept, held)` on every tick with all four feet loaded, with the feet's
-    positions from the base (NUM_LEGS, 2 or more columns, world axes: x and y are used), the
-    estimate's yaw they are in (a block's mean is turned back by the block's mean yaw: within 50 ms
-    of standing the estimated yaw moves by far less than the turns measured), `kept`, the share
-    of the yaw-rate bias the tick left as it was (the scalar Kalman filter's variance after / before
-    a still tick's update; 1 for a tick that fused nothing), and `held`, the seconds the tick held
-    the yaw (its dt on a still tick, else 0). It returns (the correction to subtract from the bias
-    [rad/s], the turn to add to the yaw [rad]), both 0 but when a block's rate is known. `end()`
-    when a foot unloads: it returns the last block's corrections (its rate from the block before)
-    and closes the window; the block then under way is dropped (its ticks keep what they fused)."""
+    positions from the base (NUM_LEGS rows, x and y first, world axes), the estimate's yaw they
+    are in (a block's mean is turned back by the block's mean yaw: within 50 ms of standing the
+    estimated yaw moves by far less than the turns measured), `kept`, the share of the yaw-rate bias
+    the tick left as it was (the scalar Kalman filter's variance after / before a still tick's
+    update; 1 for a tick that fused nothing), and `held`, the seconds the tick held the yaw (its dt
+    on a still tick, else 0). It returns (the correction to subtract from the bias [rad/s], the turn
+    to add to the yaw [rad]), both 0 but when a block's rate is known. `end()` when a foot unloads:
+    it returns the last block's corrections (its rate from the block before) and closes the window;
+    the block then under way is dropped (its ticks keep what they fused). Plain floats: it runs in
+    the estimator's 2 ms tick."""
 
     def __init__(self):
-        self._sum = np.zeros((NUM_LEGS, 2))
+        self._sum = [0.0] * (2 * NUM_LEGS)    # x, y of each foot, summed over the block under way
         self._sum_t = 0.0
         self._sum_yaw = 0.0
         self._count = 0
         self._kept = 1.0               # product over the block under way
         self._held = 0.0               # [s] yaw held in the block under way
-        self._blocks = []              # the last two closed blocks: (mean feet, mean t)
+        self._blocks = []              # the last two closed blocks: (mean feet [(x, y)], mean t)
         self._pending = (0.0, 0.0)     # the newest closed block's (share held now, yaw held [s])
         self.last_rate = math.nan      # [rad/s] the newest turn rate fitted (diagnostics, tests)
 
@@ -74,34 +77,40 @@ class PlantedTurn:
         share, held = self._pending
         return rate * share, rate * held
 
+    def _restart_block(self):
+        self._sum = [0.0] * (2 * NUM_LEGS)
+        self._sum_t, self._sum_yaw, self._count, self._kept, self._held = 0.0, 0.0, 0, 1.0, 0.0
+
     def end(self):
         blocks = self._blocks
         corrections = self._corrections(blocks[-2], blocks[-1]) if len(blocks) == 2 else (0.0, 0.0)
-        self._count, self._sum_t, self._sum_yaw, self._kept, self._held = 0, 0.0, 0.0, 1.0, 0.0
-        self._sum[:] = 0.0
+        self._restart_block()
         self._blocks, self._pending = [], (0.0, 0.0)
         return corrections
 
-    def add(self, t: float, rel: np.ndarray, yaw: float = 0.0, kept: float = 1.0, held: float = 0.0):
-        self._sum += rel[:, 0:2]
+    def add(self, t: float, rel, yaw: float = 0.0, kept: float = 1.0, held: float = 0.0):
+        acc = self._sum
+        for i in range(NUM_LEGS):
+            acc[2 * i] += rel[i][0]
+            acc[2 * i + 1] += rel[i][1]
         self._sum_t += t
         self._sum_yaw += yaw
         self._count += 1
-        self._kept *= kept
-        self._held += held
         if kept != 1.0:
+            self._kept *= kept
             self._pending = (self._pending[0] * kept, self._pending[1])
+        self._held += held
         if self._count < BLOCK_TICKS:
             return 0.0, 0.0
-        # the block's mean feet in yaw-free axes: they turn by minus the body's true turn, whatever
-        # the estimate's yaw did meanwhile
-        yaw = self._sum_yaw / self._count
-        c, s = math.cos(yaw), math.sin(yaw)
-        mean = self._sum / self._count
-        block = (mean @ np.array(((c, -s), (s, c))), self._sum_t / self._count)
+        # the block's mean feet in yaw-free axes (turned back by the mean yaw): they turn by minus
+        # the body's true turn, whatever the estimate's yaw did meanwhile
+        n = self._count
+        c, s = math.cos(self._sum_yaw / n), math.sin(self._sum_yaw / n)
+        feet = [((c * acc[2 * i] + s * acc[2 * i + 1]) / n, (c * acc[2 * i + 1] - s * acc[2 * i]) / n)
+                for i in range(NUM_LEGS)]
+        block = (feet, self._sum_t / n)
         closed = (1.0 - self._kept, self._held)
-        self._sum[:] = 0.0
-        self._sum_t, self._sum_yaw, self._count, self._kept, self._held = 0.0, 0.0, 0, 1.0, 0.0
+        self._restart_block()
         blocks = self._blocks
         # the block before this one: its rate from its neighbours (the first block: from itself and
         # this one)
