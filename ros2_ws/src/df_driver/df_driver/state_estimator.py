@@ -10,7 +10,9 @@
   (a complementary filter); yaw is the gyro's alone (nothing onboard observes it). Gyro bias: roll
   and pitch rates by the tilt correction's integral over `tilt_bias_time` (Mahony); the yaw rate
   while the robot stands still (four feet loaded, joints and body at rest) by a scalar Kalman
-  filter on the gyro's z reading, yaw held meanwhile (a zero angular-rate update).
+  filter on the gyro's z reading, yaw held meanwhile (a zero angular-rate update); the slow turn
+  of a body settling on its planted feet, which that update would take as bias, is measured by
+  the feet's kinematics and taken out of the bias and into the yaw (df_driver.still_rotation).
 - Base position and velocity: a linear Kalman filter in the world frame (the MIT Cheetah /
   legged_control structure, written here from the equations): state x = [p, v, b, f_FL, f_FR, f_RL,
   f_RR] (21: base position, base velocity, accelerometer bias in the world frame, foot-sphere
