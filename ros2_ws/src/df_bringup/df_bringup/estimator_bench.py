@@ -28,13 +28,9 @@ import numpy as np
 
 from df_common.bench_output import add_json_flag, print_figures
 from df_common.loop_timing import as_stamped, to_ns
-from df_common.rotations import quat_to_rpy
+from df_common.rotations import quat_to_rpy, wrap_angle
 
 from df_bringup.trial_config import TrialConfig
-
-
-def _wrap(angle):
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def sensor_reading(t: float, state, imu, torques):
@@ -108,7 +104,7 @@ def run(cfg: TrialConfig, estimator_overrides: dict = None, profile: int = 0):
     v_err = np.array(log["v_est"]) - np.array(log["v_true"])
     wall_us, cpu_us = np.array(log["wall_ns"]) / 1e3, np.array(log["cpu_ns"]) / 1e3
     drift = p_est[-1] - p_true[-1]
-    yaw_drift = math.degrees(_wrap(log["yaw_est"][-1] - log["yaw_true"][-1]))
+    yaw_drift = math.degrees(wrap_angle(log["yaw_est"][-1] - log["yaw_true"][-1]))
     horizontal = np.linalg.norm((p_est - p_true)[:, 0:2], axis=1)
     result = {
         "drift_m": {"x": round(float(drift[0]), 4), "y": round(float(drift[1]), 4), "z": round(float(drift[2]), 4)},

@@ -20,6 +20,11 @@ QUATERNION_NORM_RANGE = (0.5, 1.5)
 _NORM2_LO, _NORM2_HI = QUATERNION_NORM_RANGE[0] ** 2, QUATERNION_NORM_RANGE[1] ** 2
 
 
+def wrap_angle(a: float) -> float:
+    """An angle [rad] brought into [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def is_rotation_quaternion(q) -> bool:
     """True when q is four finite numbers with a norm within QUATERNION_NORM_RANGE."""
     try:

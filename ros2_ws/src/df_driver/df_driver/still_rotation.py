@@ -25,6 +25,7 @@ block, and their bias cancels in the difference.
 import math
 
 from df_common.conventions import NUM_LEGS
+from df_common.rotations import wrap_angle
 
 BLOCK_TICKS = 25          # ticks averaged into one block (50 ms at 500 Hz: the settling turn changes within 0.2 s)
 
@@ -59,7 +60,8 @@ class PlantedTurn:
     def __init__(self):
         self._sum = [0.0] * (2 * NUM_LEGS)    # x, y of each foot, summed over the block under way
         self._sum_t = 0.0
-        self._sum_yaw = 0.0
+        self._yaw0 = 0.0               # the block's first yaw; its yaws are summed as turns from it
+        self._sum_yaw = 0.0            # (a plain sum would break where the yaw wraps at +-pi)
         self._count = 0
         self._kept = 1.0               # product over the block under way
         self._held = 0.0               # [s] yaw held in the block under way
@@ -94,7 +96,9 @@ class PlantedTurn:
             acc[2 * i] += rel[i][0]
             acc[2 * i + 1] += rel[i][1]
         self._sum_t += t
-        self._sum_yaw += yaw
+        if self._count == 0:
+            self._yaw0 = yaw
+        self._sum_yaw += wrap_angle(yaw - self._yaw0)
         self._count += 1
         if kept != 1.0:
             self._kept *= kept
@@ -105,7 +109,8 @@ class PlantedTurn:
         # the block's mean feet in yaw-free axes (turned back by the mean yaw): they turn by minus
         # the body's true turn, whatever the estimate's yaw did meanwhile
         n = self._count
-        c, s = math.cos(self._sum_yaw / n), math.sin(self._sum_yaw / n)
+        mean_yaw = self._yaw0 + self._sum_yaw / n
+        c, s = math.cos(mean_yaw), math.sin(mean_yaw)
         feet = [((c * acc[2 * i] + s * acc[2 * i + 1]) / n, (c * acc[2 * i + 1] - s * acc[2 * i]) / n)
                 for i in range(NUM_LEGS)]
         block = (feet, self._sum_t / n)

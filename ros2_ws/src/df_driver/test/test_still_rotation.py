@@ -44,6 +44,19 @@ def test_a_steady_turn_is_taken_out_of_the_share_the_still_ticks_hold(yaw):
     assert not turn.active and turn.end() == (0.0, 0.0)
 
 
+def test_an_estimated_yaw_wrapping_at_pi_within_a_block_gives_the_same_turn():
+    """The estimate's yaw drifts across +-pi (2 mrad a block) while the body turns at 3 mrad/s: the
+    block's mean yaw is taken about its first yaw, not as a plain mean of +3.14 and -3.14."""
+    rate, kept = 0.003, 0.99
+    turn = PlantedTurn()
+    out = []
+    for k in range(3 * BLOCK_TICKS):
+        yaw = math.remainder(math.pi - 0.001 + 8e-5 * k, 2 * math.pi)     # crosses mid-block
+        out.append(turn.add(k * DT, _turned(yaw - rate * k * DT), yaw, kept, DT))
+    assert any(c != (0.0, 0.0) for c in out)
+    assert turn.last_rate == pytest.approx(rate, rel=0.02)
+
+
 def test_ticks_that_fused_nothing_ask_for_no_correction():
     turn = PlantedTurn()
     out = [turn.add(k * DT, _turned(-0.003 * k * DT)) for k in range(3 * BLOCK_TICKS)]

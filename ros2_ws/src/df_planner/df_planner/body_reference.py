@@ -121,5 +121,3 @@ def reference_rows(path: ReferencePath, times, z) -> np.ndarray:
     return rows.T.copy()
 
 
-def wrap_angle(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi

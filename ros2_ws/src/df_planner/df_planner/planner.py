@@ -13,12 +13,12 @@ import numpy as np
 from df_common.conventions import LEG_NAMES, NUM_LEGS
 from df_common.gait import STAND, GaitError, make_any_gait, stand_gait
 from df_common.go2_kinematics import Go2Kinematics
-from df_common.rotations import quat_to_yaw_floats
+from df_common.rotations import quat_to_yaw_floats, wrap_angle
 from df_common.terrain import TerrainMap, load_map
 from df_common.types import Plan, RobotState, robot_state_problem
 
 from df_planner.beams import BeamGeometry
-from df_planner.body_reference import ReferencePath, clamp_twist, reference_rows, wrap_angle
+from df_planner.body_reference import ReferencePath, clamp_twist, reference_rows
 from df_planner.footholds import FootholdPlanner
 from df_planner.gait_schedule import GaitSchedule
 from df_planner.parameters import GAIT_NAMES, PlannerParameters
