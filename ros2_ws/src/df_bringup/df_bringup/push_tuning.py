@@ -19,6 +19,7 @@ import sys
 import time
 
 from df_bringup.trial_config import TrialConfig
+from df_common.validation import parse_assignment
 
 # (package, parameter, low, high, log scale): what the tuner may change.
 SPACE = (
@@ -92,13 +93,13 @@ def evaluate(values: dict, seeds, gaits, speed: float = 0.3, beam: str = "maps/b
 
 
 def parse_set(items) -> dict:
+    """PACKAGE.PARAMETER=VALUE items as {"PACKAGE.PARAMETER": value} (df_common.validation.parse_assignment)."""
     out = {}
     for item in items or []:
-        key, _, value = item.partition("=")
-        if "." not in key or not value:
+        key, value = parse_assignment(item, "PACKAGE.PARAMETER=VALUE")
+        if "." not in key:
             raise ValueError(f"--set takes PACKAGE.PARAMETER=VALUE, got {item!r}")
-        out[key] = json.loads(value) if value[0] in "[{" else (value == "true" if value in ("true", "false")
-                                                              else float(value))
+        out[key] = value
     return out
 
 

@@ -14,7 +14,7 @@ import yaml
 from df_common.gait import make_gait
 from df_common.loop_timing import LoopTiming
 from df_common.terrain import load_map, resolve_map_path
-from df_common.validation import build_dataclass
+from df_common.validation import build_dataclass, parse_assignment
 
 # A trial's time limit (max_time 0): the start and the twist's ramp, then the walk from the start to
 # the goal at the commanded speed TIME_LIMIT_WALK_FACTOR times over (a walk slower than commanded,
@@ -225,13 +225,13 @@ def parse_overrides(items) -> dict:
     value is read as YAML (2 an integer, 0.9 a float, true, [1, 2]); PARAMETER may be nested
     (df_sim.variation.latency_min_ticks=2)."""
     out = {}
+    form = f"PACKAGE.PARAMETER=VALUE with PACKAGE one of {sorted(CONFIG_FILES)}"
     for item in items or []:
-        key, _, value = item.partition("=")
+        key, value = parse_assignment(item, form)
         package, _, name = key.partition(".")
-        if package not in CONFIG_FILES or not name or not value:
-            raise ValueError(f"--set takes PACKAGE.PARAMETER=VALUE with PACKAGE one of {sorted(CONFIG_FILES)}, "
-                             f"got {item!r}")
-        out.setdefault(package, {})[name] = yaml.safe_load(value)
+        if package not in CONFIG_FILES or not name:
+            raise ValueError(f"--set takes {form}, got {item!r}")
+        out.setdefault(package, {})[name] = value
     return out
 
 

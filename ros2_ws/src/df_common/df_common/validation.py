@@ -3,12 +3,14 @@ always reads the same: "<name> = <value> is outside the allowed range [lo, hi]" 
 numbers, check_integer for counts and priorities, `ranged` to declare a dataclass field with its
 allowed range beside its default and `check_field_ranges` to check them all); and the one
 "is every entry finite" test for arrays of inputs; and the one builder of a parameters dataclass
-from a parameter dict (ROS parameters, a config/*.yaml), `build_dataclass`."""
+from a parameter dict (ROS parameters, a config/*.yaml), `build_dataclass`; and the one reader of
+a command line's NAME=VALUE parameter (`--set`), `parse_assignment`."""
 
 import dataclasses
 import math
 
 import numpy as np
+import yaml
 
 
 def check_number(name, value, lo, hi, lo_open=False, hi_open=False, integer=False):
@@ -77,6 +79,25 @@ def as_type_of(default, value):
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     return value
+
+
+def parse_assignment(item: str, form: str = "NAME=VALUE") -> tuple:
+    """A command line's NAME=VALUE (df_trial, df_push_tuning and df_mpc_bench --set) as (NAME, value),
+    the value read as YAML, as a config file would hold it: 2 an integer, 0.9 and 1e-6 floats, true,
+    [1, 2] a list, trunk_and_hips a string. `form` names the expected form in the error."""
+    name, sep, text = str(item).partition("=")
+    if not sep or not name.strip() or not text.strip():
+        raise ValueError(f"--set takes {form}, got {item!r}")
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ValueError(f"--set {item!r}: the value is not valid YAML ({e})") from None
+    if isinstance(value, str):
+        try:
+            value = float(text)          # YAML 1.1 reads 1e-6 (no dot) as a string
+        except ValueError:
+            pass
+    return name.strip(), value
 
 
 def build_dataclass(cls, values: dict, strict: bool = False, **overrides):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from df_common.validation import all_finite, check_field_ranges, check_number, ranged
+from df_common.validation import all_finite, check_field_ranges, check_number, parse_assignment, ranged
 
 
 @pytest.mark.parametrize("value, kwargs, message", [
@@ -52,3 +52,21 @@ def test_all_finite_looks_at_every_entry_of_every_array():
     for bad in (math.nan, math.inf, -math.inf):
         assert not all_finite(np.zeros(12), 2.0, np.array([0.0, bad]))
         assert not all_finite(bad)
+
+
+@pytest.mark.parametrize("item, expected", [
+    ("f_min=4", ("f_min", 4)),
+    ("df_mpc.force_weight=1e-6", ("df_mpc.force_weight", 1e-6)),     # YAML 1.1 alone reads this as a string
+    ("body_height_offset=-0.02", ("body_height_offset", -0.02)),
+    ("disturbance_observer=false", ("disturbance_observer", False)),
+    ("inertia_model=whole_robot", ("inertia_model", "whole_robot")),
+    ("state_weights=[1, 2.5]", ("state_weights", [1, 2.5])),
+])
+def test_parse_assignment_reads_the_value_as_a_config_file_would(item, expected):
+    assert parse_assignment(item) == expected
+
+
+@pytest.mark.parametrize("item", ["f_min", "f_min=", "=4", "x=[1, 2"])
+def test_parse_assignment_refuses_what_is_not_name_equals_value(item):
+    with pytest.raises(ValueError, match=r"--set"):
+        parse_assignment(item, "PACKAGE.PARAMETER=VALUE")

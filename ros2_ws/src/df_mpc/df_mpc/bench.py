@@ -21,6 +21,7 @@ from collections import Counter
 import numpy as np
 
 from df_common.gait import make_gait
+from df_common.validation import parse_assignment
 from df_mpc.centroidal_model import body_model_from_urdf
 from df_mpc.closed_loop import ClosedLoop, SimplePlanner
 from df_mpc.mpc import CentroidalMpc
@@ -192,10 +193,13 @@ def _parse_overrides(items):
     out = {}
     names = MpcParameters.__dataclass_fields__
     for item in items or []:
-        key, _, text = item.partition("=")
-        if key not in names or not text:
-            raise SystemExit(f"--set {item!r}: expected NAME=VALUE with NAME one of {sorted(names)}")
-        value = json.loads(text) if text not in ("true", "false") else text == "true"
+        form = f"NAME=VALUE with NAME one of {sorted(names)}"
+        try:
+            key, value = parse_assignment(item, form)
+        except ValueError as e:
+            raise SystemExit(str(e)) from None
+        if key not in names:
+            raise SystemExit(f"--set takes {form}, got {item!r}")
         out[key] = tuple(value) if isinstance(value, list) else value
     return out
 

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from df_mpc.bench import main
 
 
@@ -15,3 +17,12 @@ def test_bench_prints_one_json_object_per_horizon_with_the_documented_keys(capsy
         assert set(r[key]) >= {"p50", "p95", "p99", "max"} and r[key]["p50"] > 0
     assert set(r["u0_error_N"]) >= {"p99", "max"}
     assert 0.0 <= r["active_fraction"] <= 1.0 and isinstance(r["fallbacks"], int)
+
+
+def test_bench_set_takes_strings_and_lists_and_names_the_fields_on_a_bad_one():
+    from df_mpc.bench import _parse_overrides
+
+    out = _parse_overrides(["inertia_model=whole_robot", "f_min=4", "state_weights=[1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"])
+    assert out == {"inertia_model": "whole_robot", "f_min": 4, "state_weights": (1,) * 12}
+    with pytest.raises(SystemExit, match="NAME=VALUE with NAME one of"):
+        _parse_overrides(["no_such_field=1"])
