@@ -424,7 +424,34 @@ def sweep_markdown(results, command: str, wall_s: float, push_force: float, resu
             row.append((format_rate(c[0].successes, c[0].valid)
                         + (f", {c[0].count('fault')} faults" if c[0].count("fault") else "")) if c else "-")
         lines.append(f"| {g} | {d} | " + " | ".join(row) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + duty_factor_effect(cells, widths, gaits)) + "\n"
+
+
+def duty_factor_effect(cells, widths, gaits) -> list:
+    """The sweep's duty-factor effect per width: the lowest duty factor's cell against each other
+    gait's, with the difference of their rates and Fisher's exact test (two-sided)."""
+    from df_bringup.success_statistics import fisher_exact
+
+    if len(gaits) < 2:
+        return []
+    by = {(k[0], k[1], k[3]): c for k, c in cells.items()}     # a sweep runs one speed
+    base, others = gaits[0], gaits[1:]
+    lines = ["", f"The duty-factor effect per width: each gait's rate less {base[0]} {base[1]}'s (the lowest "
+             "duty factor), and the p-value of Fisher's exact test (two-sided) of the two cells.", "",
+             "| beam | " + " | ".join(f"{g} {d} vs {base[0]} {base[1]}" for g, d in others) + " |",
+             "| --- | " + " | ".join("---" for _ in others) + " |"]
+    for w in widths:
+        a = by.get((base[0], base[1], w))
+        row = []
+        for g, d in others:
+            b = by.get((g, d, w))
+            if a is None or b is None or not a.valid or not b.valid:
+                row.append("-")
+                continue
+            diff = b.successes / b.valid - a.successes / a.valid
+            row.append(f"{diff * 100:+.0f} pts, p = {fisher_exact(a.successes, a.valid, b.successes, b.valid):.2g}")
+        lines.append(f"| {w:.2f} m | " + " | ".join(row) + " |")
+    return lines
 
 
 def force_counts(rows, gait: str, duty_factor: float, force: float):

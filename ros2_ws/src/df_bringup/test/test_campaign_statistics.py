@@ -59,3 +59,17 @@ def test_a_campaign_without_faults_exits_0(tmp_path):
     assert write_results("sweep", "sweep", tmp_path, rows, "df_campaign sweep", 10.0, 15.0) == 0
     md = (tmp_path / "sweep.md").read_text()
     assert "ended in a fault" not in md and "3/3 [0.44, 1.00]" in md
+
+
+def test_the_sweep_reports_the_duty_factor_effect_per_width_with_fishers_test(tmp_path):
+    rows = []
+    for w, ok_low, ok_high in ((0.10, 0, 1), (0.15, 1, 5)):
+        for g, d, ok in (("trot", 0.5, ok_low), ("walk", 0.75, ok_high)):
+            rows += [dict(_row(g, d, 0.3, s, "crossed" if s < ok else "fell", "roll 0.61 rad > 0.60 at t = 7.000 s"),
+                          beam_width=w) for s in range(5)]
+    assert write_results("sweep", "sweep", tmp_path, rows, "df_campaign sweep", 10.0, 25.0) == 0
+    md = (tmp_path / "sweep.md").read_text()
+    assert "| walk | 0.75 | 1/5 [0.04, 0.62] | 5/5 [0.57, 1.00] |" in md
+    assert "| beam | walk 0.75 vs trot 0.5 |" in md
+    assert "| 0.10 m | +20 pts, p = 1 |" in md
+    assert f"| 0.15 m | +80 pts, p = {12 / 252:.2g} |" in md
