@@ -6,8 +6,8 @@ fell the robot").
 A push (F, tau) on the trunk's centre of mass, held while the feet stand, tips the robot about the
 beam's axis (world x) by M = tau_x - h F_y (h: the CoM's height over the feet; the feet's lateral
 reaction -F_y acts h below the CoM). Two feet at +-w from the axis, each pushing at least f_min,
-hold at most (m g - 2 f_min) w with the CoM over the axis: about 6.3 N m for the Go2 on the 0.15 m
-beam (m g 147 N, w 0.05 m, f_min 10.4 N).
+hold at most (m g - 2 f_min) w with the CoM over the axis: about 6.9 N m for the Go2 on the 0.15 m
+beam (m g 158 N, w 0.05 m, f_min 10.4 N); the script prints it and how many seeds exceed it.
 
 The pushes are drawn by df_sim's own PushGenerator from the trial's sim parameters
 (df_bringup.trial_config.sim_parameters), so they are the trial's pushes to the sample.
@@ -20,7 +20,8 @@ import json
 
 import numpy as np
 
-from df_bringup.trial_config import TrialConfig, sim_parameters
+from df_bringup.trial_config import TrialConfig, node_parameters, sim_parameters
+from df_mpc.centroidal_model import body_model_from_urdf
 from df_sim.disturbances import PushGenerator
 
 
@@ -47,6 +48,8 @@ def main(argv=None):
     ap.add_argument("--height", type=float, default=0.28, help="CoM height over the feet [m]")
     ap.add_argument("--min-hold", type=float, default=0.15, help="pushes held at least this long [s]")
     ap.add_argument("--duration", type=float, default=14.0, help="seconds after release [s]")
+    ap.add_argument("--stance", type=float, default=0.05,
+                    help="stance feet at +-this from the axis [m] (df_planner: 0.05 on 0.15 m, 0.025 on 0.10 m)")
     ap.add_argument("--rows", help="a campaign's _trials.jsonl: its outcomes per seed beside the moments")
     a = ap.parse_args(argv)
     cfg = TrialConfig(map="maps/beam_0.15.yaml", push="paper", push_force=a.push_force)
@@ -58,10 +61,17 @@ def main(argv=None):
                 outcomes.setdefault(int(r["seed"]), {})[f"{r['gait']} {r['duty_factor']}"] = r["outcome"]
     cells = sorted({c for o in outcomes.values() for c in o})
     print("seed | largest held roll moment N m | at s | held s" + "".join(f" | {c}" for c in cells))
+    above = 0
+    body, f_min = body_model_from_urdf(), float(node_parameters("df_mpc")["f_min"])
+    capacity = (body.mass * body.gravity - 2.0 * f_min) * a.stance
     for seed in range(*a.seeds):
         m, t, hold = worst_moment(seed, cfg, a.height, a.min_hold, a.duration)
+        above += m > capacity
         marks = "".join(f" | {outcomes.get(seed, {}).get(c, '-')}" for c in cells)
         print(f"{seed} | {m:.2f} | {t:.1f} | {hold:.2f}{marks}")
+    print(f"two feet at +-{a.stance} m with f_min {f_min:g} N hold (m g - 2 f_min) w = {capacity:.2f} N m "
+          f"(m {body.mass:.2f} kg); seeds with a push above it held {a.min_hold:g} s or more: "
+          f"{above} of {len(range(*a.seeds))}")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from df_common.validation import parse_assignment
 
 # (package, parameter, low, high, log scale): what the tuner may change.
 SPACE = (
-    ("df_mpc", "f_min", 2.0, 15.0, False),
+    ("df_mpc", "f_min", 0.0, 15.0, False),
     ("df_mpc", "disturbance_time_constant", 0.02, 0.2, True),
     ("df_mpc", "roll_weight", 0.1, 5.0, True),
     ("df_mpc", "y_weight", 5.0, 80.0, True),

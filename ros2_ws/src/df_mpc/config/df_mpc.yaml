@@ -18,7 +18,7 @@ mpc_node:
                                 # roll pitch yaw x y z wx wy wz vx vy vz
     force_weight: 1.0e-6        # per N^2
     mu: 0.6                     # friction pyramid
-    f_min: 10.4                 # [N] normal force of a stance foot
+    f_min: 1.0                  # [N] normal force of a stance foot (docs/mpc.md "Parameters": was 10.4)
     f_max: 200.0                # [N]
     max_solve_ms: 5.0           # OSQP time limit (wall); over it the previous solution, shifted, is used
     osqp_eps_abs: 1.0e-4        # in the scaled QP (forces / m g)

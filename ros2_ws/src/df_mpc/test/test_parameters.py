@@ -21,7 +21,7 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "df_mpc.yaml"
     ("force_weight", 0.0, "force_weight"),
     ("mu", -0.1, "mu"),
     ("f_min", -1.0, "f_min"),
-    ("f_max", 5.0, "f_max (5.0) must be greater than f_min"),
+    ("f_max", 0.5, "f_max (0.5) must be greater than f_min"),
     ("max_solve_ms", 0.0, "max_solve_ms"),
     ("osqp_eps_abs", 1.0, "osqp_eps_abs"),
     ("osqp_max_iter", 0, "osqp_max_iter"),
