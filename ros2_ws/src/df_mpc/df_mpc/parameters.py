@@ -23,7 +23,7 @@ class MpcParameters:
     state_weights: tuple = DEFAULT_STATE_WEIGHTS  # 12 weights on BODY_STATE_FIELDS errors
     force_weight: float = 1e-6        # effort weight per N^2
     mu: float = 0.6                   # friction coefficient of the pyramid
-    f_min: float = 1.0                # normal force bounds of a stance foot [N] (docs/mpc.md: 10.4 held back the moment)
+    f_min: float = 1.0                # normal force bounds of a stance foot [N] (docs/mpc.md: was 10.4)
     f_max: float = 200.0
     max_solve_ms: float = 5.0         # OSQP time limit per solve (wall clock); over it: fallback
     osqp_eps_abs: float = 1e-4        # OSQP tolerances, in the scaled QP (forces / (m g)); chosen

@@ -22,7 +22,8 @@ def test_bench_prints_one_json_object_per_horizon_with_the_documented_keys(capsy
 def test_bench_set_takes_strings_and_lists_and_names_the_fields_on_a_bad_one():
     from df_mpc.bench import _parse_overrides
 
-    out = _parse_overrides(["inertia_model=whole_robot", "f_min=4", "state_weights=[1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"])
+    weights = "state_weights=[" + ", ".join(["1"] * 12) + "]"
+    out = _parse_overrides(["inertia_model=whole_robot", "f_min=4", weights])
     assert out == {"inertia_model": "whole_robot", "f_min": 4, "state_weights": (1,) * 12}
     with pytest.raises(SystemExit, match="NAME=VALUE with NAME one of"):
         _parse_overrides(["no_such_field=1"])
