@@ -16,6 +16,7 @@ The pushes are drawn by df_sim's own PushGenerator from the trial's sim paramete
 """
 
 import argparse
+import dataclasses
 import json
 
 import numpy as np
@@ -28,9 +29,7 @@ from df_sim.disturbances import PushGenerator
 def worst_moment(seed: int, cfg: TrialConfig, height: float, min_hold: float, duration: float, dt: float = 0.002):
     """(|M| [N m], time after release [s], hold [s]) of the push with the largest roll moment held
     for at least min_hold, with the envelope applied."""
-    params = sim_parameters(TrialConfig(**{**cfg.__dict__, "seed": seed}))
-    pushes = PushGenerator(params)
-    pushes.reset(seed, 0.0)
+    pushes = PushGenerator(sim_parameters(dataclasses.replace(cfg, seed=seed)))   # reset to the seed, t = 0
     segments = {}                      # push number: [start, end, largest |M|] (the envelope grows)
     for t in np.arange(0.0, duration, dt):
         force, torque = pushes.wrench(float(t))

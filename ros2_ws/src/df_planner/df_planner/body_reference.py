@@ -119,5 +119,3 @@ def reference_rows(path: ReferencePath, times, z) -> np.ndarray:
     rows[F["vx"]] = vxw
     rows[F["vy"]] = vyw
     return rows.T.copy()
-
-
