@@ -405,9 +405,9 @@ def _fall_kind(r) -> str:
 def sweep_markdown(results, command: str, wall_s: float, push_force: float, resumed: int = 0) -> str:
     from df_bringup.success_statistics import format_rate
 
-    cells = group(results)
-    widths = sorted({k[3] for k in cells})
-    gaits = sorted({(k[0], k[1]) for k in cells}, key=lambda gd: (gd[1], gd[0]))
+    by = {(k[0], k[1], k[3]): c for k, c in group(results).items()}     # a sweep runs one speed
+    widths = sorted({k[2] for k in by})
+    gaits = sorted({(k[0], k[1]) for k in by}, key=lambda gd: (gd[1], gd[0]))
     head = "| gait | duty factor | " + " | ".join(f"{w:.2f} m" for w in widths) + " |"
     title = ["# Success against duty factor and beam width, with pushes", ""]
     lines = title + fault_banner(results) + [
@@ -420,21 +420,21 @@ def sweep_markdown(results, command: str, wall_s: float, push_force: float, resu
     for g, d in gaits:
         row = []
         for w in widths:
-            c = [c for k, c in cells.items() if k[0] == g and k[1] == d and k[3] == w]
-            row.append((format_rate(c[0].successes, c[0].valid)
-                        + (f", {c[0].count('fault')} faults" if c[0].count("fault") else "")) if c else "-")
+            c = by.get((g, d, w))
+            row.append((format_rate(c.successes, c.valid)
+                        + (f", {c.count('fault')} faults" if c.count("fault") else "")) if c else "-")
         lines.append(f"| {g} | {d} | " + " | ".join(row) + " |")
-    return "\n".join(lines + duty_factor_effect(cells, widths, gaits)) + "\n"
+    return "\n".join(lines + duty_factor_effect(by, widths, gaits)) + "\n"
 
 
-def duty_factor_effect(cells, widths, gaits) -> list:
-    """The sweep's duty-factor effect per width: the lowest duty factor's cell against each other
-    gait's, with the difference of their rates and Fisher's exact test (two-sided)."""
+def duty_factor_effect(by, widths, gaits) -> list:
+    """The sweep's duty-factor effect per width (`by`: its cells by gait, duty factor and width): the
+    lowest duty factor's cell against each other gait's, with the difference of their rates and
+    Fisher's exact test (two-sided)."""
     from df_bringup.success_statistics import fisher_exact
 
     if len(gaits) < 2:
         return []
-    by = {(k[0], k[1], k[3]): c for k, c in cells.items()}     # a sweep runs one speed
     base, others = gaits[0], gaits[1:]
     lines = ["", f"The duty-factor effect per width: each gait's rate less {base[0]} {base[1]}'s (the lowest "
              "duty factor), and the p-value of Fisher's exact test (two-sided) of the two cells.", "",
